@@ -1,0 +1,79 @@
+"""The simulated UR5: MjModel/MjData, joint and site ids, limits, tool pose and Jacobian."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from . import resources
+from .rotations import Array
+
+JOINT_NAMES = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+TOOL_SITE = "tool0"
+
+
+class Arm:
+    """One MuJoCo instance of the UR5 scene.
+
+    The model's first six qpos/qvel entries are the arm's joints in JOINT_NAMES order and its
+    actuators are velocity servos (ctrl in [rad/s]) named like the joints. `J` (6, 6) is the
+    world-frame geometric Jacobian of `tool0`, rows [linear; angular]; `p` (3,) and `R` (3, 3)
+    (tool to world) are views into MjData, valid after `sense()`.
+    """
+
+    def __init__(self, scene: Path | None = None) -> None:
+        self.model = mujoco.MjModel.from_xml_path(str(scene or resources.scene_path()))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        jids = [m.joint(n).id for n in JOINT_NAMES]
+        if [int(m.jnt_qposadr[j]) for j in jids] != list(range(6)) or [int(m.jnt_dofadr[j]) for j in jids] != list(range(6)):
+            raise ValueError("the model's arm joints must be its first six qpos and dofs, in UR order")
+        self.actuators = np.array([m.actuator(n).id for n in JOINT_NAMES])
+        if list(self.actuators) != list(range(6)):
+            raise ValueError("the model's actuators must be the six joint velocity servos, in UR order")
+        self.site = m.site(TOOL_SITE).id
+        self.lower = m.jnt_range[jids, 0].copy()
+        self.upper = m.jnt_range[jids, 1].copy()
+        self.velocity_limit = m.actuator_ctrlrange[:6, 1].copy()
+        self.body_ids = np.arange(1, m.nbody)
+        self.body_names = [m.body(int(i)).name for i in self.body_ids]
+        self.dt = float(m.opt.timestep)
+        self.J = np.zeros((6, m.nv))
+        self.q = self.data.qpos[:6]
+        self.qd = self.data.qvel[:6]
+        self.ctrl = self.data.ctrl[:6]
+        self.p = self.data.site_xpos[self.site]
+        self.R = self.data.site_xmat[self.site].reshape(3, 3)
+
+    def reset(self, q: Array) -> None:
+        """Place the arm at rest at q (6,) [rad] and compute its kinematics."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:6] = q
+        self.data.ctrl[:6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def sense(self) -> None:
+        """Bring positions, the tool pose and J up to date for the current state.
+
+        mj_step1 computes everything that depends on positions and velocities; the actuation
+        and integration of the same physics step follow in `act`, so kinematics are computed
+        once per step.
+        """
+        mujoco.mj_step1(self.model, self.data)
+        mujoco.mj_jacSite(self.model, self.data, self.J[:3], self.J[3:], self.site)
+
+    def act(self, qdot: Array, substeps: int) -> None:
+        """Command joint speeds qdot (6,) [rad/s] and advance `substeps` physics steps."""
+        self.ctrl[:] = qdot
+        mujoco.mj_step2(self.model, self.data)
+        for _ in range(substeps - 1):
+            mujoco.mj_step(self.model, self.data)

@@ -1,0 +1,168 @@
+"""`rrc`: run scenarios headless, list them, inspect recordings."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from . import metrics, scenario, solvers
+from .errors import RecordingError, RRCError, ScenarioError, UnknownNameError
+
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 1
+
+# Which parameter `--damping` sets, per solver.
+DAMPING_PARAM = {"dls": "damping", "qp": "damping"}
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rrc", description="Resolved-rate Cartesian velocity control of a simulated UR5 (MuJoCo), recorded with Rerun.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run a scenario headless and record it",
+                       description="Run SCENARIO (a .toml path or a bundled name, see `rrc list`) headless, "
+                                   "print a summary, and write a Rerun recording.")
+    r.add_argument("scenario", metavar="SCENARIO")
+    r.add_argument("--solver", help=f"solver name (default: the scenario's); one of {', '.join(solvers.names())}")
+    r.add_argument("--damping", type=float, metavar="L", help="damping lambda for dls/qp (overrides the scenario)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key, e.g. controller.gain_position=5 or controller.dls.damping=0.1 (repeatable)")
+    r.add_argument("--out", type=Path, metavar="FILE.rrd", help="recording path (default: runs/<scenario>_<solver>.rrd)")
+    r.add_argument("--summary", type=Path, metavar="FILE.json", help="also write the summary as JSON")
+    r.add_argument("--no-record", action="store_true", help="do not write a recording")
+
+    sub.add_parser("list", help="list the bundled scenarios", description="List the bundled scenarios with their descriptions.")
+
+    i = sub.add_parser("inspect", help="summarise a recording without re-simulating",
+                       description="Read FILE.rrd alone and print its scenario, solver, parameters, the summary metrics "
+                                   "recomputed from the recorded series, and the singularity events.")
+    i.add_argument("file", type=Path, metavar="FILE.rrd")
+    i.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "list":
+            return _list()
+        if args.command == "inspect":
+            return _inspect(args)
+    except (ScenarioError, UnknownNameError, RecordingError) as exc:
+        print(f"rrc: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RRCError as exc:
+        print(f"rrc: error: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return 0
+
+
+def _check_output(path: Path | None, what: str) -> None:
+    if path is None:
+        return
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise ScenarioError("is a directory", field=what, file=str(path), expected="a file path")
+    if not folder.is_dir():
+        raise ScenarioError("its folder does not exist", field=what, file=str(path), expected="a path in an existing folder")
+    if not os.access(folder, os.W_OK):
+        raise ScenarioError("its folder is not writable", field=what, file=str(path), expected="a path in a writable folder")
+
+
+def _overrides(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError("is malformed", field="--set", value=item, has_value=True, expected="KEY=VALUE, e.g. controller.gain_position=5")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from . import recording, sim
+
+    if args.solver is not None:
+        solvers.spec(args.solver)  # unknown names fail before anything else
+    scn = scenario.load(args.scenario, _overrides(args.set), solver=args.solver)
+    name = scn.controller.solver
+    params = scn.controller.params
+    if args.damping is not None:
+        key = DAMPING_PARAM.get(name)
+        if key is None:
+            raise ScenarioError(f"solver {name!r} has no damping parameter", field="--damping",
+                                expected="a damped solver: " + ", ".join(DAMPING_PARAM))
+        if not (args.damping >= 0) or args.damping == float("inf"):
+            raise ScenarioError("must be a finite number >= 0", field="--damping", value=args.damping, has_value=True,
+                                expected="a damping lambda >= 0")
+        params = scenario.solver_params(scn, name, **{key: args.damping})
+    out = None if args.no_record else (args.out or Path("runs") / f"{scn.name}_{name}.rrd")
+    _check_output(args.summary, "--summary")
+    if out is not None and args.out is not None:
+        _check_output(out, "--out")
+
+    stop = {"reason": ""}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["reason"] = f"interrupted by {signal.Signals(signum).name}"
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        info, buf = sim.run(scn, name, params, stop_check=lambda: stop["reason"])
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    summ = metrics.summary(info, buf)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        recording.write(out, info, buf, summ)
+    if args.summary is not None:
+        _write_json(args.summary, summ)
+    print(metrics.table(summ))
+    if out is not None:
+        print(f"recording: {out}  (open with: rerun {out})")
+    return 0 if info.completed else EXIT_RUN_FAILED
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".partial")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2, sort_keys=True)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def _list() -> int:
+    for path in scenario.bundled():
+        try:
+            s = scenario.load(path)
+            desc, dur = s.description, f"{s.duration:.1f} s"
+        except RRCError as exc:
+            desc, dur = f"(invalid: {exc})", "?"
+        print(f"{path.stem:<22} {dur:>7}  {desc}")
+    return 0
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from . import recording
+
+    info, buf, stored = recording.read(args.file)
+    summ = metrics.summary(info, buf)
+    if args.json:
+        print(json.dumps({"summary": summ, "recorded_summary": stored}, indent=2, sort_keys=True))
+    else:
+        print(f"file       {args.file}")
+        print(metrics.table(summ))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

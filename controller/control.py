@@ -1,0 +1,45 @@
+"""The resolved-rate law: commanded twist = feed-forward + pose-error feedback.
+
+    v = v_d + K e,   e = [p_d - p;  log(R_d R^T)],   K = diag(k_p I3, k_o I3)
+
+e is in the world frame: the orientation error is the rotation vector taking the current
+orientation to the target one.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .rotations import Array
+
+
+class ControlLaw:
+    """Preallocated evaluation of the law; `twist` writes into `self.v` (6,), the error into
+    `self.e` (6,) and the current tool orientation into `self.quat` (4,) [w x y z]."""
+
+    def __init__(self, gain_position: float, gain_orientation: float) -> None:
+        self.kp = gain_position
+        self.ko = gain_orientation
+        self.v = np.zeros(6)
+        self.e = np.zeros(6)
+        self.quat = np.zeros(4)
+        self._qi = np.zeros(4)
+        self._qe = np.zeros(4)
+
+    def twist(self, p: Array, R: Array, p_d: Array, quat_d: Array, v_d: Array) -> Array:
+        """p (3,), R (3, 3) current tool pose; p_d (3,), quat_d (4,) [w x y z] target pose;
+        v_d (6,) target twist. Returns v (6,) and leaves the error in `self.e` (6,)."""
+        e = self.e
+        np.subtract(p_d, p, out=e[:3])
+        mujoco.mju_mat2Quat(self.quat, R.ravel())
+        mujoco.mju_negQuat(self._qi, self.quat)
+        mujoco.mju_mulQuat(self._qe, quat_d, self._qi)
+        if self._qe[0] < 0.0:  # the short way round
+            self._qe *= -1.0
+        mujoco.mju_quat2Vel(e[3:], self._qe, 1.0)
+        v = self.v
+        np.multiply(e[:3], self.kp, out=v[:3])
+        np.multiply(e[3:], self.ko, out=v[3:])
+        v += v_d
+        return v

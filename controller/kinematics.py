@@ -1,0 +1,392 @@
+"""UR5 (CB3) kinematics in pure numpy: forward kinematics, geometric Jacobians, closed-form IK.
+
+Conventions used throughout this module:
+
+* Units are metres and radians.
+* ``q`` is the joint vector, shape (6,), ordered shoulder_pan, shoulder_lift, elbow,
+  wrist_1, wrist_2, wrist_3. UR's joint angles equal the standard-DH ``theta`` (no offsets).
+* The world frame is the DH base frame 0: origin at the base, ``z`` up along joint 1.
+* Frame ``i`` (i = 0..6) is standard-DH frame i; joint ``i`` (1-based) rotates about
+  ``z_{i-1}`` through the origin of frame ``i-1``. Frame 6 is the tool flange (``tool0``).
+* ``0T_i`` is the homogeneous 4x4 pose of frame i in the world frame.
+* Jacobians are (6, 6) geometric Jacobians of the frame-6 origin, rows ``[linear; angular]``
+  (m/s and rad/s per rad/s), expressed in the world frame unless stated otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+__all__ = [
+    "DH_A",
+    "DH_D",
+    "DH_ALPHA",
+    "JOINT_LIMITS",
+    "Branch",
+    "ALL_BRANCHES",
+    "dh_link_transform",
+    "dh_transforms",
+    "fk",
+    "jacobian_explicit",
+    "jacobian_propagated",
+    "to_tool_frame",
+    "ik_all",
+    "ik",
+    "branch_of",
+    "wrap_angle",
+]
+
+#: Standard-DH link lengths a_i (m), i = 1..6.
+DH_A: np.ndarray = np.array([0.0, -0.425, -0.39225, 0.0, 0.0, 0.0])
+#: Standard-DH link offsets d_i (m), i = 1..6.
+DH_D: np.ndarray = np.array([0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823])
+#: Standard-DH link twists alpha_i (rad), i = 1..6.
+DH_ALPHA: np.ndarray = np.array([np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
+
+#: Joint position limits (rad), the same for every joint: [-2 pi, 2 pi].
+JOINT_LIMITS: tuple[float, float] = (-2.0 * np.pi, 2.0 * np.pi)
+
+# acos/asin arguments within this much beyond +-1 are clipped; further out means unreachable.
+_ACOS_TOL = 1e-10
+# |sin(q5)| below this is a wrist singularity: q6 is then free and taken from a hint.
+_WRIST_SING_TOL = 1e-10
+# A solution whose forward kinematics misses the target by more than this (m or rad) is dropped.
+_RESIDUAL_TOL = 1e-7
+
+
+def wrap_angle(x: np.ndarray | float) -> np.ndarray:
+    """Wrap angle(s) to the half-open interval (-pi, pi]. Same shape as ``x``."""
+    x = np.asarray(x, dtype=float)
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+def _as_q(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (6,):
+        raise ValueError(f"q must have shape (6,), got {q.shape}")
+    return q
+
+
+def dh_link_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
+    """Standard-DH link transform ``(i-1)T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)``, shape (4, 4)."""
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _link_transforms(q: np.ndarray) -> list[np.ndarray]:
+    """The six relative transforms ``(i-1)T_i``, i = 1..6, each (4, 4)."""
+    return [dh_link_transform(q[i], DH_D[i], DH_A[i], DH_ALPHA[i]) for i in range(6)]
+
+
+def dh_transforms(q: np.ndarray) -> np.ndarray:
+    """World poses of all DH frames.
+
+    Args:
+        q: joint angles (rad), shape (6,).
+
+    Returns:
+        Array of shape (7, 4, 4): index i holds ``0T_i`` (index 0 is the identity, index 6 the
+        tool flange ``0T_6``).
+    """
+    q = _as_q(q)
+    out = np.empty((7, 4, 4))
+    out[0] = np.eye(4)
+    for i, t in enumerate(_link_transforms(q)):
+        out[i + 1] = out[i] @ t
+    return out
+
+
+def fk(q: np.ndarray) -> np.ndarray:
+    """Tool-flange pose ``0T_6`` (4, 4) in the world frame for joint angles ``q`` (6,), rad."""
+    return dh_transforms(q)[6]
+
+
+def jacobian_explicit(q: np.ndarray) -> np.ndarray:
+    """Geometric Jacobian of the frame-6 origin in the world frame, shape (6, 6).
+
+    Column i (0-based, joint i+1) is ``[z_i x (p_6 - p_i); z_i]`` with ``z_i``, ``p_i`` the z axis
+    and origin of DH frame i in the world frame. Rows: linear velocity (m/s), then angular
+    velocity (rad/s), per unit joint rate (rad/s).
+    """
+    T = dh_transforms(q)
+    p6 = T[6, :3, 3]
+    J = np.empty((6, 6))
+    for i in range(6):
+        z = T[i, :3, 2]
+        p = T[i, :3, 3]
+        J[:3, i] = np.cross(z, p6 - p)
+        J[3:, i] = z
+    return J
+
+
+def jacobian_propagated(q: np.ndarray) -> np.ndarray:
+    """The same Jacobian as :func:`jacobian_explicit`, by outward velocity propagation.
+
+    All six unit joint-rate vectors are propagated at once (one column each). Link velocities are
+    carried in the link's own DH frame, using only the relative transforms ``(i-1)T_i``:
+
+        ``^{i-1}w_i = ^{i-1}w_{i-1} + qdot_i e_z``           (joint i spins about z_{i-1})
+        ``^{i-1}v_i = ^{i-1}v_{i-1} + ^{i-1}w_i x ^{i-1}r_i``  (r_i: origin of frame i in frame i-1)
+        ``^i(.) = (^{i-1}R_i)^T ^{i-1}(.)``
+
+    where ``w_i`` is the angular velocity of link i and ``v_i`` the linear velocity of the origin
+    of frame i. The result at frame 6 is rotated to the world frame with ``0R_6``.
+
+    Returns:
+        Array of shape (6, 6), rows [linear (m/s); angular (rad/s)], world frame.
+    """
+    q = _as_q(q)
+    links = _link_transforms(q)
+    w = np.zeros((3, 6))  # angular velocity of the current link, in its own frame, per column
+    v = np.zeros((3, 6))  # velocity of the current frame's origin, in its own frame
+    qdot = np.eye(6)
+    R0 = np.eye(3)
+    for i, t in enumerate(links):
+        R, r = t[:3, :3], t[:3, 3]
+        w_prev_frame = w + np.outer(np.array([0.0, 0.0, 1.0]), qdot[i])
+        v_prev_frame = v + np.cross(w_prev_frame, r[:, None], axis=0)
+        w = R.T @ w_prev_frame
+        v = R.T @ v_prev_frame
+        R0 = R0 @ R
+    return np.vstack([R0 @ v, R0 @ w])
+
+
+def to_tool_frame(J: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Express a (6, N) twist Jacobian in the tool frame: ``blockdiag(R^T, R^T) @ J``.
+
+    Args:
+        J: Jacobian, rows [linear; angular], in the world frame, shape (6, N).
+        R: world-from-tool rotation ``0R_6``, shape (3, 3).
+
+    Returns:
+        Shape (6, N): the same reference point's twist, components in the tool frame.
+    """
+    J = np.asarray(J, dtype=float)
+    R = np.asarray(R, dtype=float)
+    out = np.empty_like(J)
+    out[:3] = R.T @ J[:3]
+    out[3:] = R.T @ J[3:]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Branches
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One of the eight closed-form IK branches of the UR5, defined geometrically.
+
+    Let ``p_i`` be the origin of DH frame i (world frame), ``x1 = (cos q1, sin q1, 0)`` the
+    horizontal x axis of frame 1, and ``z1 = (sin q1, -cos q1, 0)`` the shoulder-lift axis.
+
+    * ``shoulder``: with ``w = p_5 . x1`` the horizontal reach of the wrist centre ``p_5`` along
+      x1 (note ``p_5 . z1 = d4`` always), ``"left"`` means ``w < 0``: seen from above, looking from
+      the base axis towards the wrist centre, the shoulder axis z1 (and with it the link plane,
+      offset d4 along z1 from the base axis) is on the left. ``"right"`` means ``w > 0``. UR's
+      usual home pose ``[0, -pi/2, pi/2, -pi/2, -pi/2, 0]`` is ``"left"``. In the closed form,
+      ``q1 = atan2(p5y, p5x) + pi/2 + acos(d4/|p5_xy|)`` is "left" and ``- acos`` is "right".
+    * ``elbow``: ``"up"`` when the elbow ``p_2`` lies on the world +z side of the line from the
+      shoulder ``p_1`` to the wrist ``p_3`` (both in the arm plane, normal z1), ``"down"``
+      otherwise. Equivalently ``"up"`` iff ``sin(q3) * ((p_3 - p_1) . x1) < 0``.
+    * ``wrist``: ``"flip"`` when ``sin(q5) > 0``, ``"noflip"`` when ``sin(q5) < 0`` (the home pose,
+      ``q5 = -pi/2``, is ``"noflip"``). In the closed form, ``q5 = +acos(..)`` is "flip".
+
+    The labels are undefined on the singular sets (``w = 0``: shoulder singularity; ``sin q3 = 0``
+    or a vertical shoulder-wrist line: elbow; ``sin q5 = 0``: wrist), where ties are resolved as
+    "right", "down" and "noflip" respectively.
+    """
+
+    shoulder: Literal["left", "right"]
+    elbow: Literal["up", "down"]
+    wrist: Literal["flip", "noflip"]
+
+
+#: All eight branches, in a fixed order.
+ALL_BRANCHES: tuple[Branch, ...] = tuple(
+    Branch(s, e, w) for s in ("left", "right") for e in ("up", "down") for w in ("flip", "noflip")
+)
+
+
+def _branch_from_frames(T: np.ndarray, q: np.ndarray) -> Branch:
+    x1 = T[1, :3, 0]
+    p1, p3, p5 = T[1, :3, 3], T[3, :3, 3], T[5, :3, 3]
+    shoulder: Literal["left", "right"] = "left" if p5 @ x1 < 0.0 else "right"
+    elbow: Literal["up", "down"] = "up" if np.sin(q[2]) * ((p3 - p1) @ x1) < 0.0 else "down"
+    wrist: Literal["flip", "noflip"] = "flip" if np.sin(q[4]) > 0.0 else "noflip"
+    return Branch(shoulder, elbow, wrist)
+
+
+def branch_of(q: np.ndarray) -> Branch:
+    """The geometric :class:`Branch` of joint configuration ``q`` (6,), rad."""
+    q = _as_q(q)
+    return _branch_from_frames(dh_transforms(q), q)
+
+
+# --------------------------------------------------------------------------------------------
+# Closed-form inverse kinematics
+# --------------------------------------------------------------------------------------------
+
+
+def _safe_acos(x: float) -> float | None:
+    """acos with ``|x| <= 1 + _ACOS_TOL`` clipped to [-1, 1]; None beyond that."""
+    if not np.isfinite(x) or abs(x) > 1.0 + _ACOS_TOL:
+        return None
+    return float(np.arccos(np.clip(x, -1.0, 1.0)))
+
+
+def _inv_T(T: np.ndarray) -> np.ndarray:
+    R, p = T[:3, :3], T[:3, 3]
+    out = np.eye(4)
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ p
+    return out
+
+
+def _pose_error(A: np.ndarray, B: np.ndarray) -> tuple[float, float]:
+    """(position error in m, rotation angle of A_R^T B_R in rad) between two (4, 4) poses."""
+    dp = float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
+    Rd = A[:3, :3].T @ B[:3, :3]
+    s = 0.5 * np.linalg.norm([Rd[2, 1] - Rd[1, 2], Rd[0, 2] - Rd[2, 0], Rd[1, 0] - Rd[0, 1]])
+    c = 0.5 * (np.trace(Rd) - 1.0)
+    return dp, float(np.arctan2(s, c))
+
+
+def _check_target(T: np.ndarray) -> np.ndarray:
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"T must have shape (4, 4), got {T.shape}")
+    return T
+
+
+def _ik_candidates(T: np.ndarray, q6_hint: float) -> list[tuple[Branch, np.ndarray]]:
+    """All closed-form solutions of ``fk(q) = T``, labelled by branch, wrapped to (-pi, pi]."""
+    d1, d4, d5, d6 = DH_D[0], DH_D[3], DH_D[4], DH_D[5]
+    a2, a3 = DH_A[1], DH_A[2]
+    p = T[:3, 3]
+    x6, y6, z6 = T[:3, 0], T[:3, 1], T[:3, 2]
+    p05 = p - d6 * z6  # wrist centre = origin of frame 5
+
+    r = float(np.hypot(p05[0], p05[1]))
+    if r < 1e-12:
+        return []
+    beta = _safe_acos(d4 / r)
+    if beta is None:
+        return []  # wrist centre inside the cylinder of radius d4 about the base axis
+    phi = float(np.arctan2(p05[1], p05[0]))
+
+    out: list[tuple[Branch, np.ndarray]] = []
+    for shoulder_sign, shoulder in ((1.0, "left"), (-1.0, "right")):
+        t1 = phi + np.pi / 2 + shoulder_sign * beta
+        s1, c1 = np.sin(t1), np.cos(t1)
+        z1 = np.array([s1, -c1, 0.0])
+        x1 = np.array([c1, s1, 0.0])
+        # cos q5 = (p.z1 - d4) / d6 (= z6.z1, since p05.z1 = d4) and |sin q5| = |(x6.z1, y6.z1)|.
+        # q5 = +-atan2(|sin q5|, cos q5) is the same angle as +-acos(cos q5), but keeps full
+        # precision near sin q5 = 0, where acos loses half the digits.
+        c5 = (p @ z1 - d4) / d6
+        if abs(c5) > 1.0 + _ACOS_TOL:
+            continue
+        abs_s5 = float(np.hypot(x6 @ z1, y6 @ z1))
+        acos5 = float(np.arctan2(abs_s5, c5))
+        for wrist_sign, wrist in ((1.0, "flip"), (-1.0, "noflip")):
+            t5 = wrist_sign * acos5
+            s5 = wrist_sign * abs_s5
+            if abs_s5 < _WRIST_SING_TOL:
+                t6 = q6_hint
+            else:
+                t6 = float(np.arctan2(-(y6 @ z1) / s5, (x6 @ z1) / s5))
+            T01 = dh_link_transform(t1, d1, 0.0, DH_ALPHA[0])
+            T46 = dh_link_transform(t5, d5, 0.0, DH_ALPHA[4]) @ dh_link_transform(
+                t6, d6, 0.0, DH_ALPHA[5]
+            )
+            T14 = _inv_T(T01) @ T @ _inv_T(T46)
+            x, y = T14[0, 3], T14[1, 3]
+            acos3 = _safe_acos((x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3))
+            if acos3 is None:
+                continue
+            t234 = float(np.arctan2(T14[1, 0], T14[0, 0]))
+            # p3 (origin of frame 4 minus d4 z1) does not depend on the elbow choice.
+            T04 = T01 @ T14
+            w3 = (T04[:3, 3] - d4 * z1 - np.array([0.0, 0.0, d1])) @ x1
+            for elbow_sign in (1.0, -1.0):
+                t3 = elbow_sign * acos3
+                s3, c3 = np.sin(t3), np.cos(t3)
+                t2 = float(np.arctan2(y, x) - np.arctan2(a3 * s3, a2 + a3 * c3))
+                t4 = t234 - t2 - t3
+                q = wrap_angle(np.array([t1, t2, t3, t4, t5, t6]))
+                elbow = "up" if np.sin(q[2]) * w3 < 0.0 else "down"
+                dp, dr = _pose_error(fk(q), T)
+                if not (dp < _RESIDUAL_TOL and dr < _RESIDUAL_TOL):
+                    continue  # numerical trouble
+                out.append((Branch(shoulder, elbow, wrist), q))  # type: ignore[arg-type]
+    return out
+
+
+def ik_all(T: np.ndarray, q6_hint: float = 0.0) -> np.ndarray:
+    """All closed-form IK solutions for a target tool-flange pose.
+
+    Args:
+        T: target ``0T_6``, shape (4, 4), world frame, metres.
+        q6_hint: value used for q6 at a wrist singularity (``sin q5 ~ 0``), where q6 is free.
+
+    Returns:
+        Array of shape (n, 6), n <= 8, each row a solution with every joint wrapped to
+        (-pi, pi]. Exact duplicates (at singular poses) are removed; solutions whose forward
+        kinematics misses ``T`` by more than 1e-7 are excluded. Shape (0, 6) when unreachable.
+    """
+    T = _check_target(T)
+    sols: list[np.ndarray] = []
+    for _, q in _ik_candidates(T, float(wrap_angle(q6_hint))):
+        if all(np.max(np.abs(wrap_angle(q - s))) > 1e-10 for s in sols):
+            sols.append(q)
+    if not sols:
+        return np.zeros((0, 6))
+    return np.array(sols)
+
+
+def _nearest_in_range(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Shift each joint of ``q`` by a multiple of 2 pi to be nearest ``q_ref``, within limits."""
+    lo, hi = JOINT_LIMITS
+    out = np.empty(6)
+    for j in range(6):
+        cands = [q[j] + 2.0 * np.pi * k for k in (-2, -1, 0, 1, 2)]
+        cands = [c for c in cands if lo <= c <= hi]
+        out[j] = min(cands, key=lambda c: abs(c - q_ref[j]))
+    return out
+
+
+def ik(T: np.ndarray, branch: Branch, q_ref: np.ndarray | None = None) -> np.ndarray | None:
+    """The closed-form IK solution on one branch.
+
+    Args:
+        T: target ``0T_6``, shape (4, 4), world frame, metres.
+        branch: the wanted :class:`Branch`.
+        q_ref: optional reference joint vector (6,), rad. If given, each joint of the solution
+            is shifted by a multiple of 2 pi to be nearest ``q_ref`` while staying within
+            [-2 pi, 2 pi]; q_ref[5] is also used for q6 at a wrist singularity.
+
+    Returns:
+        The solution, shape (6,), rad (wrapped to (-pi, pi] when ``q_ref`` is None), or None
+        when the pose is unreachable on that branch.
+    """
+    T = _check_target(T)
+    hint = 0.0 if q_ref is None else float(wrap_angle(np.asarray(q_ref, dtype=float)[5]))
+    for b, q in _ik_candidates(T, hint):
+        if b == branch:
+            if q_ref is None:
+                return q
+            return _nearest_in_range(q, _as_q(q_ref))
+    return None

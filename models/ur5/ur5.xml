@@ -1,0 +1,95 @@
+<!-- UR5 (CB3) arm, written from Universal Robots' published DH, mass and centre-of-mass data.
+
+  Each body i has its frame equal to standard-DH frame i (0T_i) at every q:
+    body i in body i-1:  pos/quat = Tz(d_i) Tx(a_i) Rx(alpha_i)   (its pose at theta_i = 0)
+    hinge i (in body i): axis  = Rx(-alpha_i) z,  pos = Rx(-alpha_i) (-a_i, 0, -d_i)
+  i.e. the DH axis z_{i-1} through the origin of frame i-1, fixed in body i. The world frame is
+  DH base frame 0 (z up along joint 1). Site tool0 = DH frame 6 (tool flange).
+  DH: a = [0, -0.425, -0.39225, 0, 0, 0], d = [0.089159, 0, 0, 0.10915, 0.09465, 0.0823],
+      alpha = [pi/2, 0, 0, pi/2, -pi/2, 0]; joint angles = DH theta (no offsets).
+  Inertias: solid-cylinder approximations, long axis along the link, about the published CoM.
+  Actuation: velocity servos (ctrl in rad/s, limited to +-pi) with the arm's torque limits.
+  kv_j = 1.6 min_q(M_jj + armature_j) / timestep: with implicitfast the servo is integrated
+  implicitly only while its force is inside forcerange; while clamped it is explicit, and a
+  saturated step must not jump across the unclamped band (needs kv h / M_jj < 2 in every pose),
+  otherwise the velocity chatters between the torque limits. A 1 rad/s step then settles to 1 %
+  within 20 ms for the wrists (every pose) and for all joints in tucked poses; with the arm
+  stretched the shoulder joints (up to 3.8 kg m^2 at 150 N m) need up to ~90 ms.
+  Gravity compensation: applied through the actuators (gravcomp + actuatorgravcomp), and the
+  joint-level actuatorfrcrange caps servo torque + gravity compensation at the same limits.
+  Arm geoms have contype=conaffinity=0: the arm collides with nothing (no self-collision). -->
+<mujoco model="ur5">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002" integrator="implicitfast"/>
+  <default>
+    <default class="ur5">
+      <geom contype="0" conaffinity="0" group="2"/>
+      <joint limited="true" range="-6.283185307179586 6.283185307179586"/>
+      <default class="big_joint"><joint armature="0.1" damping="0.1"/></default>
+      <default class="wrist_joint"><joint armature="0.02" damping="0.02"/></default>
+      <site group="3"/>
+    </default>
+  </default>
+  <asset>
+    <material name="grey" rgba="0.80 0.81 0.83 1" specular="0.4" shininess="0.5"/>
+    <material name="cap" rgba="0.38 0.64 0.85 1" specular="0.3" shininess="0.4"/>
+    <material name="dark" rgba="0.22 0.22 0.24 1" specular="0.3"/>
+  </asset>
+  <worldbody>
+    <body name="base" childclass="ur5">
+      <geom name="base_plate" type="cylinder" size="0.075 0.02" pos="0 0 0.02" material="dark"/>
+      <geom name="base_housing" type="cylinder" size="0.06 0.0125" pos="0 0 0.0525" material="grey"/>
+      <body name="shoulder_link" pos="0 0 0.089159" quat="0.7071067811865476 0.7071067811865475 0 0" gravcomp="1">
+        <inertial pos="0 -0.02561 0.00193" mass="3.7" diaginertia="0.010267499999999999 0.00666 0.010267499999999999"/>
+        <joint name="shoulder_pan_joint" class="big_joint" pos="0 -0.089159 0" axis="0 1.0 0" actuatorfrcrange="-150 150" actuatorgravcomp="true"/>
+        <geom name="shoulder_housing" type="cylinder" size="0.06" fromto="0 -0.075 0 0 0.06 0" material="grey"/>
+        <geom name="shoulder_lift_housing" type="cylinder" size="0.06" fromto="0 0 -0.065 0 0 0.075" material="grey"/>
+        <geom name="shoulder_lift_cap" type="cylinder" size="0.062" fromto="0 0 -0.075 0 0 -0.065" material="cap"/>
+        <body name="upper_arm_link" pos="-0.425 0 0" gravcomp="1">
+          <inertial pos="0.2125 0 0.11336" mass="8.393" diaginertia="0.0151074 0.13388583541666668 0.13388583541666668"/>
+          <joint name="shoulder_lift_joint" class="big_joint" pos="0.425 0 0" axis="0 0 1.0" actuatorfrcrange="-150 150" actuatorgravcomp="true"/>
+          <geom name="upper_arm_shoulder" type="cylinder" size="0.06" fromto="0.425 0 0.075 0.425 0 0.19" material="grey"/>
+          <geom name="upper_arm_shoulder_cap" type="cylinder" size="0.062" fromto="0.425 0 0.19 0.425 0 0.2" material="cap"/>
+          <geom name="upper_arm_tube" type="capsule" size="0.045" fromto="0.37 0 0.136 0.045 0 0.136" material="grey"/>
+          <geom name="elbow_housing" type="cylinder" size="0.05" fromto="0 0 0.075 0 0 0.18" material="grey"/>
+          <geom name="elbow_cap" type="cylinder" size="0.052" fromto="0 0 0.18 0 0 0.19" material="cap"/>
+          <body name="forearm_link" pos="-0.39225 0 0" gravcomp="1">
+            <inertial pos="0.15 0 0.0265" mass="2.275" diaginertia="0.0028437500000000004 0.030591178515624998 0.030591178515624998"/>
+            <joint name="elbow_joint" class="big_joint" pos="0.39225 0 0" axis="0 0 1.0" actuatorfrcrange="-150 150" actuatorgravcomp="true"/>
+            <geom name="forearm_elbow" type="cylinder" size="0.05" fromto="0.39225 0 -0.03 0.39225 0 0.075" material="grey"/>
+            <geom name="forearm_elbow_cap" type="cylinder" size="0.052" fromto="0.39225 0 -0.04 0.39225 0 -0.03" material="cap"/>
+            <geom name="forearm_tube" type="capsule" size="0.038" fromto="0.35 0 0.016 0.04 0 0.016" material="grey"/>
+            <geom name="wrist_1_housing" type="cylinder" size="0.045" fromto="0 0 -0.03 0 0 0.064" material="grey"/>
+            <geom name="wrist_1_cap" type="cylinder" size="0.047" fromto="0 0 -0.04 0 0 -0.03" material="cap"/>
+            <body name="wrist_1_link" pos="0 0 0.10915" quat="0.7071067811865476 0.7071067811865475 0 0" gravcomp="1">
+              <inertial pos="0 -0.0018 0.01634" mass="1.219" diaginertia="0.00207991875 0.00207991875 0.0012342375"/>
+              <joint name="wrist_1_joint" class="wrist_joint" pos="0 -0.10915 0" axis="0 1.0 0" actuatorfrcrange="-28 28" actuatorgravcomp="true"/>
+              <geom name="wrist_2_housing" type="cylinder" size="0.045" fromto="0 0 -0.045 0 0 0.05" material="grey"/>
+              <geom name="wrist_2_cap" type="cylinder" size="0.047" fromto="0 0 -0.055 0 0 -0.045" material="cap"/>
+              <body name="wrist_2_link" pos="0 0 0.09465" quat="0.7071067811865476 -0.7071067811865475 0 0" gravcomp="1">
+                <inertial pos="0 0.0018 0.01634" mass="1.219" diaginertia="0.00207991875 0.00207991875 0.0012342375"/>
+                <joint name="wrist_2_joint" class="wrist_joint" pos="0 0.09465 0" axis="0 -1.0 0" actuatorfrcrange="-28 28" actuatorgravcomp="true"/>
+                <geom name="wrist_3_housing" type="cylinder" size="0.045" fromto="0 0 -0.045 0 0 0.07" material="grey"/>
+                <geom name="wrist_3_cap" type="cylinder" size="0.047" fromto="0 0 -0.055 0 0 -0.045" material="cap"/>
+                <body name="wrist_3_link" pos="0 0 0.0823" gravcomp="1">
+                  <inertial pos="0 0 -0.001159" mass="0.1879" diaginertia="8.4695925e-05 8.4695925e-05 0.0001321171875"/>
+                  <joint name="wrist_3_joint" class="wrist_joint" pos="0 0 -0.0823" axis="0 0 1.0" actuatorfrcrange="-28 28" actuatorgravcomp="true"/>
+                  <geom name="flange" type="cylinder" size="0.032" fromto="0 0 -0.0115 0 0 0" material="dark"/>
+                  <site name="tool0" pos="0 0 0" quat="1 0 0 0" size="0.01" rgba="1 0.3 0.2 1"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <velocity name="shoulder_pan_joint" joint="shoulder_pan_joint" kv="210.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-150 150"/>
+    <velocity name="shoulder_lift_joint" joint="shoulder_lift_joint" kv="580.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-150 150"/>
+    <velocity name="elbow_joint" joint="elbow_joint" kv="450.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-150 150"/>
+    <velocity name="wrist_1_joint" joint="wrist_1_joint" kv="28.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-28 28"/>
+    <velocity name="wrist_2_joint" joint="wrist_2_joint" kv="19.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-28 28"/>
+    <velocity name="wrist_3_joint" joint="wrist_3_joint" kv="16.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-28 28"/>
+  </actuator>
+</mujoco>
