@@ -149,6 +149,13 @@ class _Table:
             return None
         return _Table(self.raw(key), self.name(key), self.ctx)
 
+    def allow(self, keys: set[str] | tuple[str, ...]) -> None:
+        """Reject unknown keys before reading any, so a misspelling is reported as such."""
+        for key in self.data:
+            if key not in keys:
+                raise self.ctx.error(self.name(key), f"is not a known key{suggest(key, keys)}",
+                                     expected="one of: " + ", ".join(sorted(keys)))
+
     def done(self) -> None:
         for key in self.data:
             if key not in self.used:
@@ -268,6 +275,7 @@ def _apply_override(data: dict[str, Any], key: str, value: str, ctx: _Ctx) -> No
 
 def parse(data: dict[str, Any], ctx: _Ctx, solver: str | None = None) -> Scenario:
     top = _Table(data, "", ctx)
+    top.allow(("name", "description", "start", "controller", "limits", "segments"))
     name = top.string("name", default=Path(ctx.file).stem)
     description = top.string("description", default="")
     start = _start(top.table("start", required=True))
@@ -283,6 +291,7 @@ def parse(data: dict[str, Any], ctx: _Ctx, solver: str | None = None) -> Scenari
 
 def _start(t: _Table | None) -> Start:
     assert t is not None
+    t.allow(("q", "position", "rpy", "quat", "branch"))
     if t.has("q"):
         q = t.vector("q", 6)
         t.done()
@@ -319,6 +328,7 @@ def _orientation(t: _Table, where: str) -> tuple[tuple[float, ...], ...]:
 def _controller(t: _Table | None, ctx: _Ctx, solver_override: str | None) -> ControllerConfig:
     if t is None:
         t = _Table({}, "controller", ctx)
+    t.allow(("solver", "control_rate_hz", "gain_position", "gain_orientation", *registry.names()))
     solver = t.string("solver", "dls")
     if solver_override is not None:
         solver = solver_override
@@ -373,6 +383,7 @@ def solver_params(scn: Scenario, solver: str, **changes: Any) -> Any:
 def _limits(t: _Table | None, ctx: _Ctx) -> LimitsConfig:
     if t is None:
         return LimitsConfig()
+    t.allow(("position_lower", "position_upper", "velocity"))
     lo = t.vector("position_lower", 6, required=False)
     hi = t.vector("position_upper", 6, required=False)
     vel = t.vector("velocity", 6, required=False)
@@ -389,7 +400,16 @@ def _limits(t: _Table | None, ctx: _Ctx) -> LimitsConfig:
     return LimitsConfig(lo, hi, vel)
 
 
-_SEGMENT_TYPES = ("line", "rotate", "circle", "twist", "move", "hold")
+_PROFILE_KEYS = ("profile", "accel_fraction")
+_SEGMENT_KEYS = {
+    "line": ("to", "by", *_PROFILE_KEYS),
+    "rotate": ("axis", "angle", "frame", *_PROFILE_KEYS),
+    "circle": ("angle", "normal", "center", "center_offset", *_PROFILE_KEYS),
+    "twist": ("linear", "angular", "frame"),
+    "move": ("position", "rpy", "quat", *_PROFILE_KEYS),
+    "hold": (),
+}
+_SEGMENT_TYPES = tuple(_SEGMENT_KEYS)
 
 
 def _profile(t: _Table) -> Profile:
@@ -402,6 +422,7 @@ def _profile(t: _Table) -> Profile:
 
 def _segment(t: _Table) -> Segment:
     kind = t.string("type", choices=_SEGMENT_TYPES)
+    t.allow(("type", "duration", *_SEGMENT_KEYS[kind]))
     duration = t.number("duration", positive=True, required=True)
     seg: Segment
     if kind == "line":

@@ -1,0 +1,25 @@
+"""Shared fixtures: each (scenario, solver) pair is simulated once per test session."""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import pytest
+
+from controller import metrics, scenario, sim
+
+BUNDLED = [p.stem for p in scenario.bundled()]
+
+
+@functools.lru_cache(maxsize=None)
+def _run(name: str, solver: str) -> tuple[Any, Any, dict[str, Any]]:
+    scn = scenario.load(name, solver=solver)
+    info, buf = sim.run(scn)
+    return info, buf, metrics.summary(info, buf)
+
+
+@pytest.fixture(scope="session")
+def run_scenario():
+    """run_scenario(name, solver) -> (RunInfo, RunBuffers, summary), cached."""
+    return _run

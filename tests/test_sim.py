@@ -1,0 +1,68 @@
+"""The whole loop on the bundled scenarios: every one runs to completion with each solver,
+the start poses are what the files say, and circle.toml is tracked to well under 1 mm."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import kinematics, scenario, sim
+from controller.solvers import names
+
+BUNDLED = [p.stem for p in scenario.bundled()]
+
+SOLVERS = names()
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("name", BUNDLED)
+def test_every_bundled_scenario_completes_with_every_solver(run_scenario, name, solver):
+    info, buf, s = run_scenario(name, solver)
+    assert s["completed"], s["stop_reason"]
+    scn = scenario.load(name)
+    assert s["steps"] == int(round(scn.duration * scn.controller.control_rate_hz)) + 1
+    assert np.isfinite(buf.q[: buf.n]).all() and np.isfinite(buf.qdot_cmd[: buf.n]).all()
+    # What the summary reports is what the buffers hold.
+    assert s["qdot_peak_rad_s"] == pytest.approx(np.abs(buf.qdot_cmd[: buf.n]).max(), rel=1e-12)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_circle_is_tracked_below_one_millimetre(run_scenario, solver):
+    _, _, s = run_scenario("circle", solver)
+    assert s["pos_error_rms_m"] < 1e-3
+    assert s["rot_error_rms_rad"] < 2e-3
+    assert s["solver_failures"] == 0
+
+
+def test_recorded_tool_pose_is_the_forward_kinematics_of_the_recorded_joints(run_scenario):
+    _, buf, _ = run_scenario("tool_frame", "dls")
+    for k in range(0, buf.n, 97):
+        T = kinematics.fk(buf.q[k])
+        np.testing.assert_allclose(buf.tool_p[k], T[:3, 3], atol=1e-9)
+        np.testing.assert_allclose(buf.J[k], kinematics.jacobian_explicit(buf.q[k]), atol=1e-9)
+
+
+def test_start_from_a_tool_pose_lands_on_that_pose_and_branch():
+    scn = scenario.load("wrist_singularity")
+    limits = sim.joint_limits(scn, sim.Arm())
+    q0 = sim.start_configuration(scn, limits)
+    T = kinematics.fk(q0)
+    np.testing.assert_allclose(T[:3, 3], scn.start.position, atol=1e-9)
+    np.testing.assert_allclose(T[:3, :3], np.asarray(scn.start.rotation), atol=1e-9)
+    assert kinematics.branch_of(q0) == scn.start.branch
+
+
+def test_runs_are_deterministic():
+    scn = scenario.load("circle", overrides={"segments.1.duration": "1.0"})
+    a = sim.run(scn)[1]
+    b = sim.run(scn)[1]
+    for key in ("q", "qd", "qdot_cmd", "pos_error", "rot_error", "sigma"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+
+
+def test_lower_control_rate_uses_several_physics_steps_per_control_step():
+    scn = scenario.load("circle", overrides={"controller.control_rate_hz": "100"})
+    info, buf = sim.run(scn)
+    assert scn.controller.substeps == 5
+    assert buf.n == int(round(scn.duration * 100)) + 1
+    assert np.sqrt(np.mean(buf.pos_error[: buf.n] ** 2)) < 2e-3

@@ -1,0 +1,92 @@
+"""Targets: each segment's twist is the time derivative of its pose, segments join up, and
+every segment type ends where its parameters say."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.rotations import exp_so3, log_so3, rpy_to_matrix
+from controller.trajectory import Circle, Hold, Line, Move, Profile, Rotate, Trajectory, Twist
+
+P0 = np.array([-0.49, -0.11, 0.43])
+R0 = rpy_to_matrix([np.pi, 0.1, np.pi / 2])
+SEGMENTS = [
+    Line(1.5, by=(0.1, -0.05, 0.02)),
+    Line(1.0, to=(-0.3, 0.1, 0.5), profile=Profile("trapezoidal", 0.3)),
+    Rotate(1.2, (0.0, 1.0, 1.0), 0.7, "tool"),
+    Rotate(1.0, (1.0, 0.0, 0.0), -0.4, "world", Profile("linear")),
+    Circle(2.0, 4.0, (0.3, 0.0, 1.0), center_offset=(0.05, 0.02, 0.0)),
+    Twist(1.0, (0.02, 0.01, -0.03), (0.2, -0.1, 0.4), "tool"),
+    Twist(1.0, (0.02, 0.01, -0.03), (0.2, -0.1, 0.4), "world"),
+    Move(1.5, (-0.4, 0.0, 0.4), tuple(map(tuple, rpy_to_matrix([3.0, 0.2, 1.0])))),
+    Hold(0.3),
+]
+
+
+@pytest.mark.parametrize("seg", SEGMENTS, ids=lambda s: type(s).__name__)
+def test_twist_is_the_derivative_of_the_pose(seg):
+    # Central differences of p and R against the reported world twist, inside the segment.
+    h = 1e-6
+    t = np.linspace(0.05, seg.duration - 0.05, 17)
+    a, b, c = seg.sample(t - h, P0, R0), seg.sample(t, P0, R0), seg.sample(t + h, P0, R0)
+    v_fd = (c.p - a.p) / (2 * h)
+    w_fd = log_so3(c.R @ np.swapaxes(a.R, 1, 2)) / (2 * h)
+    np.testing.assert_allclose(b.v, v_fd, atol=1e-6)
+    np.testing.assert_allclose(b.w, w_fd, atol=1e-6)
+
+
+@pytest.mark.parametrize("seg", SEGMENTS, ids=lambda s: type(s).__name__)
+def test_segment_starts_at_the_start_pose_and_rotations_stay_orthonormal(seg):
+    s = seg.sample(np.array([0.0, seg.duration / 2, seg.duration]), P0, R0)
+    np.testing.assert_allclose(s.p[0], P0, atol=1e-12)
+    np.testing.assert_allclose(s.R[0], R0, atol=1e-12)
+    np.testing.assert_allclose(s.R @ np.swapaxes(s.R, 1, 2), np.broadcast_to(np.eye(3), (3, 3, 3)), atol=1e-12)
+
+
+def test_end_poses_match_the_parameters():
+    line = Line(1.0, to=(-0.3, 0.1, 0.5)).sample(np.array([1.0]), P0, R0)
+    np.testing.assert_allclose(line.p[0], [-0.3, 0.1, 0.5], atol=1e-12)
+    rot = Rotate(1.0, (0.0, 0.0, 2.0), 0.5, "world").sample(np.array([1.0]), P0, R0)
+    np.testing.assert_allclose(rot.R[0], exp_so3(np.array([0.0, 0.0, 0.5])) @ R0, atol=1e-12)
+    tool = Rotate(1.0, (1.0, 0.0, 0.0), 0.5, "tool").sample(np.array([1.0]), P0, R0)
+    np.testing.assert_allclose(tool.R[0], R0 @ exp_so3(np.array([0.5, 0.0, 0.0])), atol=1e-12)
+    full = Circle(1.0, 2 * np.pi, center_offset=(0.1, 0.0, 0.0)).sample(np.linspace(0, 1, 101), P0, R0)
+    np.testing.assert_allclose(full.p[-1], P0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(full.p - (P0 + [0.1, 0, 0]), axis=1), 0.1, atol=1e-12)
+    R1 = rpy_to_matrix([3.0, 0.2, 1.0])
+    mv = Move(1.0, (-0.4, 0.0, 0.4), tuple(map(tuple, R1))).sample(np.array([1.0]), P0, R0)
+    np.testing.assert_allclose(mv.p[0], [-0.4, 0.0, 0.4], atol=1e-12)
+    np.testing.assert_allclose(mv.R[0], R1, atol=1e-12)
+
+
+def test_tool_frame_twist_is_constant_in_the_tool_frame():
+    tw = Twist(2.0, (0.02, 0.01, -0.03), (0.2, -0.1, 0.4), "tool")
+    s = tw.sample(np.linspace(0.0, 2.0, 9), P0, R0)
+    body_v = np.einsum("nji,nj->ni", s.R, s.v)  # R^T v
+    body_w = np.einsum("nji,nj->ni", s.R, s.w)
+    np.testing.assert_allclose(body_v, np.tile([0.02, 0.01, -0.03], (9, 1)), atol=1e-12)
+    np.testing.assert_allclose(body_w, np.tile([0.2, -0.1, 0.4], (9, 1)), atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["quintic", "trapezoidal", "linear"])
+def test_profiles_go_from_0_to_1_with_rate_integrating_to_1(kind):
+    prof = Profile(kind)  # type: ignore[arg-type]
+    t = np.linspace(0.0, 2.0, 20001)
+    s, ds = prof(t, 2.0)
+    assert s[0] == pytest.approx(0.0, abs=1e-12) and s[-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diff(s) >= -1e-15)
+    assert np.trapezoid(ds, t) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_trajectory_chains_segments_and_holds_after_the_end():
+    traj = Trajectory(tuple(SEGMENTS), P0, R0)
+    assert traj.duration == pytest.approx(sum(s.duration for s in SEGMENTS))
+    # Continuity across every junction.
+    for t in traj.starts[1:-1]:
+        a, b = traj.sample(np.array([t - 1e-9])), traj.sample(np.array([t + 1e-9]))
+        np.testing.assert_allclose(a.p, b.p, atol=1e-8)
+        np.testing.assert_allclose(a.R, b.R, atol=1e-8)
+    after = traj.sample(np.array([traj.duration + 1.0]))
+    np.testing.assert_allclose(after.p[0], traj.end_pose[0], atol=1e-12)
+    assert np.abs(after.v).max() == 0.0 and np.abs(after.w).max() == 0.0
