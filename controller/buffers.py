@@ -77,7 +77,11 @@ class RunBuffers:
 
     @classmethod
     def allocate(cls, steps: int, bodies: int) -> RunBuffers:
-        z = np.zeros
+        # np.full writes every page now, so the loop never faults in fresh memory and the
+        # process's resident size is flat while it runs (np.zeros would map pages lazily).
+        def z(shape: int | tuple[int, ...], dtype: type = np.float64) -> Array:
+            return np.full(shape, 0, dtype=dtype)
+
         return cls(
             t=z(steps), q=z((steps, 6)), qd=z((steps, 6)), qdot_cmd=z((steps, 6)),
             tool_p=z((steps, 3)), tool_quat=z((steps, 4)), target_p=z((steps, 3)), target_quat=z((steps, 4)),

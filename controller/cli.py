@@ -45,6 +45,14 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("file", type=Path, metavar="FILE.rrd")
     i.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
+    c = sub.add_parser("compare", help="overlay several recordings in one, and tabulate their summaries",
+                       description="Read the recordings (no re-simulation) and write OUT.rrd with every run's series under "
+                                   "runs/<label>/ (the label names what differs: solver, damping, ...), overlaid in the "
+                                   "same plots by its blueprint; print their summaries side by side.")
+    c.add_argument("files", type=Path, nargs="+", metavar="FILE.rrd")
+    c.add_argument("-o", "--out", type=Path, required=True, metavar="OUT.rrd", help="the overlay recording to write")
+    c.add_argument("--json", action="store_true", help="print the labels and summaries as JSON instead of a table")
+
     from . import sweep  # `rrc sweep`: its arguments and command live in sweep.py
 
     w = sub.add_parser("sweep", help="sweep solver parameters over scenarios; Pareto front and a recommendation",
@@ -64,6 +72,15 @@ def main(argv: list[str] | None = None) -> int:
             return _list()
         if args.command == "inspect":
             return _inspect(args)
+        if args.command == "compare":
+            from . import compare
+
+            _check_output(args.out, "--out")
+            labs, summaries = compare.compare(args.files, args.out)
+            print(json.dumps(dict(zip(labs, summaries)), indent=2, sort_keys=True) if args.json else compare.table(labs, summaries))
+            if not args.json:
+                print(f"recording: {args.out}  (open with: rerun {args.out})")
+            return 0
         if args.command == "sweep":
             from . import sweep
 
@@ -77,16 +94,26 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _check_output(path: Path | None, what: str) -> None:
+def _check_output(path: Path | None, what: str, *, create_folder: bool = False) -> None:
+    """Fail before the run if `path` cannot be written (a missing, non-folder or read-only parent)."""
     if path is None:
         return
-    folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise ScenarioError("is a directory", field=what, file=str(path), expected="a file path")
-    if not folder.is_dir():
+    folder = path.parent
+    while create_folder and not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # the folder that `mkdir -p` would create from
+    if not folder.exists():
         raise ScenarioError("its folder does not exist", field=what, file=str(path), expected="a path in an existing folder")
-    if not os.access(folder, os.W_OK):
-        raise ScenarioError("its folder is not writable", field=what, file=str(path), expected="a path in a writable folder")
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder} is not a folder", field=what, file=str(path), expected="a path in an existing folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".rrc-write-check-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ScenarioError(f"its folder is not writable ({exc.strerror})", field=what, file=str(path),
+                            expected="a path in a writable folder") from None
 
 
 def _overrides(items: list[str]) -> dict[str, str]:
@@ -118,8 +145,7 @@ def _run(args: argparse.Namespace) -> int:
         params = scenario.solver_params(scn, name, **{key: args.damping})
     out = None if args.no_record else (args.out or Path("runs") / f"{scn.name}_{name}.rrd")
     _check_output(args.summary, "--summary")
-    if out is not None and args.out is not None:
-        _check_output(out, "--out")
+    _check_output(out, "--out", create_folder=args.out is None)
 
     stop = {"reason": ""}
 

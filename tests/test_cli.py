@@ -64,6 +64,10 @@ CASES = {
     "wrong type": (GOOD.replace("gain_position = 10.0", 'gain_position = "ten"'), ["controller.gain_position", "a number"]),
     "vector length": (GOOD.replace("normal = [0.0, 0.0, 1.0]", "normal = [0.0, 1.0]"), ["segments[1].normal", "3 numbers"]),
     "nan": (GOOD.replace("gain_position = 10.0", "gain_position = nan"), ["controller.gain_position", "finite"]),
+    "infinite": (GOOD.replace("angle = 6.283185307179586", "angle = inf"), ["segments[1].angle", "finite"]),
+    "negative gain": (GOOD.replace("gain_orientation = 10.0", "gain_orientation = -1.0"), ["controller.gain_orientation", ">= 0"]),
+    "misspelt solver table": (GOOD + "\n[controller.dsl]\ndamping = 0.1\n", ["controller.dsl", "did you mean 'dls'"]),
+    "vector of strings": (GOOD.replace("normal = [0.0, 0.0, 1.0]", 'normal = ["up", 0.0, 1.0]'), ["segments[1].normal[0]", "a number"]),
     "negative duration": (GOOD.replace("duration = 4.0", "duration = -4.0"), ["segments[1].duration", "positive"]),
     "zero rate": (GOOD.replace("control_rate_hz = 500", "control_rate_hz = 0"), ["controller.control_rate_hz", "positive"]),
     "odd rate": (GOOD.replace("control_rate_hz = 500", "control_rate_hz = 300"), ["controller.control_rate_hz", "divide"]),
@@ -102,6 +106,8 @@ def test_bad_scenario_exits_2_with_a_clear_message_and_no_output(tmp_path, case)
     (["run", "circle", "--set", "controller.nope=1"], ["controller.nope", "not a known key"]),
     (["run", "circle", "--set", "oops"], ["--set", "KEY=VALUE"]),
     (["run", "circle", "--out", "/nonexistent/dir/x.rrd"], ["--out", "does not exist"]),
+    (["run", "circle", "--out", "/proc/x.rrd"], ["--out", "not writable"]),
+    (["run", "circle", "--summary", "/etc/hostname/x.json"], ["--summary", "is not a folder"]),
     (["run", "circle", "--solver", "qp", "--set", "controller.qp.backend=nosuch"], ["unknown QP backend 'nosuch'"]),
 ])
 def test_bad_command_line_exits_2(tmp_path, args, needles):
