@@ -66,3 +66,14 @@ def test_lower_control_rate_uses_several_physics_steps_per_control_step():
     assert scn.controller.substeps == 5
     assert buf.n == int(round(scn.duration * 100)) + 1
     assert np.sqrt(np.mean(buf.pos_error[: buf.n] ** 2)) < 2e-3
+
+
+def test_summaries_are_bit_identical_run_after_run():
+    from controller import metrics
+
+    scn = scenario.load("wrist_singularity", overrides={"segments.2.duration": "0.2"}, solver="qp")
+    a = metrics.summary(*sim.run(scn))
+    b = metrics.summary(*sim.run(scn))
+    for key in metrics.TIMING_KEYS:
+        a.pop(key), b.pop(key)
+    assert a == b
