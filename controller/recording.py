@@ -1,9 +1,13 @@
-"""Writing a run to a Rerun `.rrd` file, and reading one back into RunInfo and RunBuffers.
+"""Writing a run to a Rerun `.rrd` file, and reading one back.
 
-Everything is sent columnar (`send_columns`) once, after the run, on two timelines: `step`
-(the control step) and `sim_time`. The recording properties hold what was run and the run's
-own summary; `read` rebuilds the buffers from the recorded series alone, so `metrics.summary`
-of a read-back file gives the run's numbers. Entity paths are listed in README.md.
+Everything per step is sent columnar (`send_columns`, one call per entity) once, after the
+run, on two timelines: `step` (the control step) and `sim_time`. The per-step 3D quantities
+(twist arrows, the translational manipulability ellipsoid, the weakest direction) are computed
+vectorised from the buffers here. The recording properties (`run`) hold what was run, the
+schema version, whether the run completed and why it stopped, and the run's own summary; a
+last property (`end`) marks a file written to the end. `read` rebuilds the buffers from the
+recorded series alone, so `metrics.summary` of a read-back file gives the run's numbers.
+Entity paths: notes/recording_layout.md (the README's "Recording layout").
 """
 
 from __future__ import annotations
@@ -11,47 +15,188 @@ from __future__ import annotations
 import json
 import os
 import uuid
-from dataclasses import asdict
+import warnings
+from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import mujoco
 import numpy as np
 
-from .arm import JOINT_NAMES, Arm
+from . import resources
+from .arm import JOINT_NAMES
 from .buffers import RunBuffers, RunInfo
 from .errors import RecordingError
-from .manipulability import KINDS, events
+from .manipulability import KINDS, THRESHOLDS, events
+from .rotations import Array
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 APPLICATION_ID = "rrc"
 JOINT_LABELS = [n.removesuffix("_joint") for n in JOINT_NAMES]
 JOINT_COLORS = [(230, 85, 13), (49, 130, 189), (49, 163, 84), (117, 107, 177), (214, 39, 40), (140, 86, 75)]
 KIND_COLORS = {"elbow": (230, 85, 13), "wrist": (117, 107, 177), "shoulder": (49, 163, 84)}
+LIMIT_COLOR = (150, 150, 150)
+TARGET_COLOR = (255, 170, 0)
+TOOL_COLOR = (0, 160, 255)
 
-# Series: entity path -> (buffer field, column index or None for the whole row, series names).
-SERIES: dict[str, tuple[str, Any, list[str]]] = {
-    "joints/position": ("q", None, [f"{n} [rad]" for n in JOINT_LABELS]),
-    "joints/velocity": ("qd", None, [f"{n} [rad/s]" for n in JOINT_LABELS]),
-    "joints/velocity_cmd": ("qdot_cmd", None, [f"{n} cmd [rad/s]" for n in JOINT_LABELS]),
-    "tracking/position_error": ("pos_error", None, ["position error [m]"]),
-    "tracking/orientation_error": ("rot_error", None, ["orientation error [rad]"]),
-    "manipulability/yoshikawa": ("yoshikawa", None, ["Yoshikawa w [-]"]),
-    "manipulability/sigma_min": ("sigma", -1, ["sigma_min [-]"]),
-    "manipulability/condition": ("condition", None, ["condition number [-]"]),
-    "manipulability/sigma": ("sigma", None, [f"sigma_{i + 1} [-]" for i in range(6)]),
-    "singularity/factors": ("factors", None, ["elbow sin(theta3) [-]", "wrist sin(theta5) [-]", "shoulder [m]"]),
-    "solver/damping": ("damping", None, ["lambda [-]"]),
-    "solver/alpha": ("alpha", None, ["alpha [-]"]),
-    "solver/status": ("status", None, ["status [code]"]),
-    "solver/ok": ("ok", None, ["ok [0/1]"]),
-    "solver/iterations": ("iterations", None, ["iterations [-]"]),
-    "solver/time_us": ("solve_time_us", None, ["controller time [us]"]),
-}
+# Sizes of the per-step 3D glyphs.
+ELLIPSOID_SCALE = 0.2  # [m] of half-axis per unit singular value of J[:3] [m/s per rad/s]
+WEAKEST_ARROW_LENGTH = 0.15  # [m], fixed: the direction matters, its size is the ellipsoid's
+TWIST_LINEAR_SCALE = 0.5  # [m] of arrow per [m/s] (the distance covered in 0.5 s)
+TWIST_ANGULAR_SCALE = 0.1  # [m] of arrow per [rad/s]
+# A joint counts as at a position limit within this distance [rad], at a speed limit when
+# |qdot_cmd| is within this fraction of it.
+POSITION_LIMIT_TOL = 0.01
+VELOCITY_LIMIT_TOL = 1e-3
 
 
-def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, Any], arm: Arm | None = None) -> Path:
-    """Write the run to `path`, atomically: a file under the final name is always complete."""
+@dataclass(frozen=True)
+class Series:
+    """One time-series entity: `values(buf, info, extra)` (n, k) float64 columns named `names`;
+    `readback` lists, per column, the (buffer field, column index or None) it restores."""
+
+    entity: str
+    names: list[str]
+    colors: list[tuple[int, int, int]]
+    values: Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]
+    readback: tuple[tuple[str, int | None] | None, ...] = ()
+    step_lines: bool = False
+
+
+def _col(field: str, idx: int | None = None) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
+    def get(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+        a = getattr(buf, field)[: buf.n]
+        if idx is not None:
+            a = a[:, idx]
+        return a.reshape(buf.n, -1)
+    return get
+
+
+def packed(colors: Any) -> Array:
+    """Colours [(r, g, b[, a]), ...] as packed 0xRRGGBBAA uint32 (Rerun's fast path)."""
+    c = np.asarray(colors, dtype=np.uint32).reshape(-1, np.shape(colors)[-1])
+    if c.shape[1] == 3:
+        c = np.column_stack([c, np.full(len(c), 255, dtype=np.uint32)])
+    return (c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | c[:, 3]
+
+
+def _lighter(c: tuple[int, int, int], f: float = 0.5) -> tuple[int, int, int]:
+    return tuple(int(round(x + (255 - x) * f)) for x in c)  # type: ignore[return-value]
+
+
+def _joint_series(j: int) -> list[Series]:
+    name, color = JOINT_LABELS[j], JOINT_COLORS[j]
+
+    def pos(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+        n = buf.n
+        return np.column_stack([buf.q[:n, j], np.full(n, info.joint_lower[j]), np.full(n, info.joint_upper[j])])
+
+    def vel(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+        n = buf.n
+        v = info.velocity_limit[j]
+        return np.column_stack([buf.qdot_cmd[:n, j], buf.qd[:n, j], np.full(n, v), np.full(n, -v)])
+
+    return [
+        Series(f"joints/{name}/position", [f"{name} [rad]", f"{name} lower limit [rad]", f"{name} upper limit [rad]"],
+               [color, LIMIT_COLOR, LIMIT_COLOR], pos, (("q", j), None, None)),
+        Series(f"joints/{name}/velocity",
+               [f"{name} commanded [rad/s]", f"{name} measured [rad/s]", f"{name} +limit [rad/s]", f"{name} -limit [rad/s]"],
+               [color, _lighter(color), LIMIT_COLOR, LIMIT_COLOR], vel, (("qdot_cmd", j), ("qd", j), None, None)),
+    ]
+
+
+def _extra(name: str) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
+    return lambda buf, info, extra: extra[name].reshape(buf.n, -1)
+
+
+_SIGMA_COLORS = [(8, 48, 107), (8, 81, 156), (33, 113, 181), (66, 146, 198), (107, 174, 214), (214, 39, 40)]
+
+SERIES: list[Series] = [
+    Series("manipulability/sigma", [f"sigma_{i + 1} [-]" for i in range(6)], _SIGMA_COLORS, _col("sigma"),
+           tuple(("sigma", i) for i in range(6))),
+    Series("manipulability/yoshikawa", ["Yoshikawa w [-]"], [(49, 130, 189)], _col("yoshikawa"), (("yoshikawa", None),)),
+    Series("manipulability/condition", ["condition number [-]"], [(214, 39, 40)], _col("condition"), (("condition", None),)),
+    Series("manipulability/translational_sigma", [f"sigma_{i + 1} of J[:3] [m/rad]" for i in range(3)],
+           [(8, 81, 156), (66, 146, 198), (214, 39, 40)], _extra("sv")),
+    Series("singularity/factors", ["elbow sin(theta3) [-]", "wrist sin(theta5) [-]", "shoulder [m]"],
+           [KIND_COLORS[k] for k in KINDS], _col("factors"), tuple(("factors", i) for i in range(3))),
+    *[s for j in range(6) for s in _joint_series(j)],
+    Series("tracking/position_error", ["position error [m]"], [TOOL_COLOR], _col("pos_error"), (("pos_error", None),)),
+    Series("tracking/orientation_error", ["orientation error [rad]"], [(117, 107, 177)], _col("rot_error"), (("rot_error", None),)),
+    Series("solver/damping", ["damping lambda [-]"], [(230, 85, 13)], _col("damping"), (("damping", None),)),
+    Series("solver/alpha", ["alpha [-]"], [(49, 163, 84)], _col("alpha"), (("alpha", None),)),
+    Series("solver/status", ["status [code]"], [(117, 107, 177)], _col("status"), (("status", None),), step_lines=True),
+    Series("solver/ok", ["ok [0/1]"], [(49, 163, 84)], _col("ok"), (("ok", None),), step_lines=True),
+    Series("solver/iterations", ["iterations [-]"], [(140, 86, 75)], _col("iterations"), (("iterations", None),), step_lines=True),
+    Series("solver/time_us", ["controller time [us]"], [(99, 99, 99)], _col("solve_time_us"), (("solve_time_us", None),)),
+    Series("solver/active_limits", ["active limits [count]", "at position limit [count]", "at speed limit [count]"],
+           [(214, 39, 40), (230, 85, 13), (117, 107, 177)], _extra("active"), step_lines=True),
+]
+SERIES_BY_ENTITY = {s.entity: s for s in SERIES}
+
+
+def active_limits(buf: RunBuffers, info: RunInfo) -> Array:
+    """(n, 3) counts per step: [total, joints within POSITION_LIMIT_TOL of a position limit,
+    joints commanded within VELOCITY_LIMIT_TOL (relative) of their speed limit]."""
+    n = buf.n
+    q, qd = buf.q[:n], buf.qdot_cmd[:n]
+    lo, hi, v = (np.asarray(x, float) for x in (info.joint_lower, info.joint_upper, info.velocity_limit))
+    at_pos = (q - lo < POSITION_LIMIT_TOL) | (hi - q < POSITION_LIMIT_TOL)
+    at_vel = np.abs(qd) >= v * (1.0 - VELOCITY_LIMIT_TOL)
+    p, s = at_pos.sum(axis=1), at_vel.sum(axis=1)
+    return np.column_stack([(at_pos | at_vel).sum(axis=1), p, s]).astype(np.float64)
+
+
+def translational_svd(J: Array) -> tuple[Array, Array]:
+    """For J (n, 6, 6): singular values (n, 3) of J[:, :3] (descending, [m/rad]) and U (n, 3, 3)
+    with det U = +1 (columns: the principal directions in the world frame), from the
+    eigendecomposition of J[:3] J[:3]^T (about 5x faster than the SVD, same to ~1e-15 m/rad
+    except where sigma ~ 0, where only the direction is used)."""
+    Jv = J[:, :3, :]
+    w, U = np.linalg.eigh(Jv @ Jv.transpose(0, 2, 1))
+    s = np.sqrt(np.maximum(w[:, ::-1], 0.0))
+    U = np.ascontiguousarray(U[:, :, ::-1])
+    flip = np.linalg.det(U) < 0
+    U[flip, :, 2] *= -1.0
+    return s, U
+
+
+def quat_xyzw(R: Array) -> Array:
+    """Rotation matrices (n, 3, 3) -> unit quaternions (n, 4) [x, y, z, w], vectorised
+    (Shepperd: each row divides by the largest of 4w^2, 4x^2, 4y^2, 4z^2)."""
+    r = R
+    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+    d = np.stack([1.0 + tr, 1.0 + r[:, 0, 0] - r[:, 1, 1] - r[:, 2, 2],
+                  1.0 - r[:, 0, 0] + r[:, 1, 1] - r[:, 2, 2], 1.0 - r[:, 0, 0] - r[:, 1, 1] + r[:, 2, 2]], axis=1)
+    a, b = r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0]
+    c, e = r[:, 1, 0] - r[:, 0, 1], r[:, 0, 1] + r[:, 1, 0]
+    f, h = r[:, 0, 2] + r[:, 2, 0], r[:, 1, 2] + r[:, 2, 1]
+    # Rows: candidate k's (w, x, y, z) times 4 q_k; pick the best-conditioned k per row.
+    cand = np.stack([np.stack([d[:, 0], a, b, c], 1), np.stack([a, d[:, 1], e, f], 1),
+                     np.stack([b, e, d[:, 2], h], 1), np.stack([c, f, h, d[:, 3]], 1)], axis=1)
+    k = np.argmax(d, axis=1)
+    q = cand[np.arange(len(r)), k]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q[:, [1, 2, 3, 0]]
+
+
+def _continuous_sign(u: Array) -> Array:
+    """Flip the rows of u (n, 3) so consecutive rows do not point opposite ways."""
+    if len(u) < 2:
+        return u
+    d = np.einsum("ij,ij->i", u[1:], u[:-1])
+    sign = np.concatenate([[1.0], np.cumprod(np.where(d < 0, -1.0, 1.0))])
+    return u * sign[:, None]
+
+
+# ---------------------------------------------------------------- writing
+
+
+def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, Any], arm: Any = None) -> Path:
+    """Write the run (complete or not: `info.completed`, `info.stop_reason`) to `path`,
+    atomically: a file under the final name is always whole. `arm` is accepted for
+    compatibility and unused (the geometry comes from the bundled model)."""
     import rerun as rr
 
     path = Path(path)
@@ -59,33 +204,19 @@ def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, A
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), send_properties=True)
     try:
         rec.save(tmp, default_blueprint=blueprint())
-        rec.send_recording_name(f"{info.scenario} / {info.solver}")
+        rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
         _properties(rec, info, summary)
         n = buf.n
-        steps = np.arange(n)
-        times = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=buf.t[:n])]
-        for entity, (fname, col, names) in SERIES.items():
-            data = getattr(buf, fname)[:n]
-            if col is not None:
-                data = data[:, col]
-            colors = JOINT_COLORS if len(names) == 6 else [KIND_COLORS[k] for k in KINDS] if entity == "singularity/factors" else None
-            rec.log(entity, rr.SeriesLines(names=names, colors=colors), static=True)
-            rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=data.astype(np.float64)))
-        for i in range(6):
-            rec.log(f"joints/limits/{JOINT_LABELS[i]}", rr.SeriesLines(names=[f"{JOINT_LABELS[i]} limits [rad]"] * 2, colors=[(150, 150, 150)] * 2), static=True)
-            rec.send_columns(f"joints/limits/{JOINT_LABELS[i]}", indexes=times,
-                             columns=rr.Scalars.columns(scalars=np.tile([info.joint_lower[i], info.joint_upper[i]], (n, 1))))
-        rec.log("joints/velocity_limit", rr.SeriesLines(names=["+limit [rad/s]", "-limit [rad/s]"], colors=[(150, 150, 150)] * 2), static=True)
-        vmax = float(np.max(info.velocity_limit))
-        rec.send_columns("joints/velocity_limit", indexes=times, columns=rr.Scalars.columns(scalars=np.tile([vmax, -vmax], (n, 1))))
-        _world(rec, buf, times, arm or Arm())
-        for e in events(buf.t[:n], buf.factors[:n]):
-            k = int(round(e.t_enter * info.control_rate_hz))
-            rec.set_time("step", sequence=k)
-            rec.set_time("sim_time", duration=e.t_enter)
-            exit_ = f"{e.t_exit:.3f} s" if e.t_exit is not None else "the end of the run"
-            rec.log("singularity/events", rr.TextLog(f"{e.kind} singularity from {e.t_enter:.3f} s to {exit_}, min |factor| {e.min_value:.3g}",
-                                                     level="WARN", color=KIND_COLORS[e.kind]))
+        times = time_columns(np.arange(n), info.control_rate_hz)
+        extra: dict[str, Array] = {"active": active_limits(buf, info)}
+        sv, U = translational_svd(buf.J[:n]) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
+        extra["sv"] = sv
+        for s in SERIES:
+            send_series(rec, s.entity, times, s.values(buf, info, extra), s.names, s.colors, s.step_lines)
+        _world(rec, buf, times, sv, U)
+        _events(rec, info, buf)
+        rec.flush()
+        rec.send_property("end", rr.AnyValues(steps=n, series=len(SERIES)))
         rec.flush()
         rec.disconnect()
         os.replace(tmp, path)
@@ -93,6 +224,26 @@ def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, A
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def time_columns(steps: Array, rate_hz: float) -> list[Any]:
+    """The `step` and `sim_time` index columns for control steps `steps`: t = k / rate, as the
+    simulator computes it."""
+    import rerun as rr
+
+    steps = np.asarray(steps, dtype=np.int64)
+    return [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * (1.0 / rate_hz))]
+
+
+def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: list[str], colors: list[Any],
+                step_lines: bool = False) -> None:
+    """One static SeriesLines (names, colours) and one columnar send of values (n, k)."""
+    import rerun as rr
+
+    style = rr.SeriesLines(names=names, colors=packed(colors), interpolation_mode="StepAfter" if step_lines else None)
+    rec.log(entity, style, static=True)
+    if len(values):
+        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
 
 
 def _properties(rec: Any, info: RunInfo, summary: dict[str, Any]) -> None:
@@ -104,82 +255,163 @@ def _properties(rec: Any, info: RunInfo, summary: dict[str, Any]) -> None:
         solver=info.solver, params_json=json.dumps(info.params, sort_keys=True),
         gains_json=json.dumps(info.gains, sort_keys=True), control_rate_hz=info.control_rate_hz,
         joint_lower=info.joint_lower, joint_upper=info.joint_upper, velocity_limit=info.velocity_limit,
-        completed=info.completed, stop_reason=info.stop_reason, steps=summary["steps"],
+        completed=info.completed, stop_reason=info.stop_reason or "none", steps=int(summary["steps"]),
         summary_json=json.dumps(summary, sort_keys=True),
     ))
 
 
-def _world(rec: Any, buf: RunBuffers, times: list[Any], arm: Arm) -> None:
+def _events(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
+    """Singularity entries and exits, and an incomplete run's stop, as TextLog rows."""
+    import rerun as rr
+
+    n = buf.n
+    rows: list[tuple[int, str, str]] = []
+    dt = 1.0 / info.control_rate_hz
+    for e in events(buf.t[:n], buf.factors[:n]):
+        rows.append((int(round(e.t_enter / dt)), f"{e.kind} singularity entered: |factor| < {THRESHOLDS[e.kind]} "
+                     f"(min {e.min_value:.3g} in this stretch)", "WARN"))
+        if e.t_exit is not None:
+            rows.append((int(round(e.t_exit / dt)), f"{e.kind} singularity left", "INFO"))
+    if not info.completed:
+        rows.append((max(n - 1, 0), f"run stopped before the end: {info.stop_reason or 'unknown reason'}", "ERROR"))
+    if not rows:
+        return
+    rows.sort(key=lambda r: r[0])
+    rec.send_columns("events", indexes=time_columns([r[0] for r in rows], info.control_rate_hz),
+                     columns=rr.TextLog.columns(text=[r[1] for r in rows], level=[r[2] for r in rows]))
+
+
+@lru_cache(maxsize=1)
+def _model() -> Any:
+    """The arm alone (the scene adds the floor, lights and textures, drawn here as a plane)."""
+    return mujoco.MjModel.from_xml_path(str(resources.arm_path()))
+
+
+def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> None:
     import rerun as rr
 
     n = buf.n
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    m = arm.model
-    for b, name in zip(arm.body_ids, buf.body_names):
+    floor(rec, "world/floor")
+    m = _model()
+    for i, name in enumerate(buf.body_names):
         base = f"world/robot/{name}"
+        b = m.body(name).id
         for g in np.flatnonzero(m.geom_bodyid == b):
-            _geom(rec, f"{base}/geom_{g}", m, int(g))
-        rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(
-            translation=buf.body_p[:n, list(arm.body_ids).index(b)],
-            quaternion=buf.body_quat[:n, list(arm.body_ids).index(b)][:, [1, 2, 3, 0]]))
-    for g in np.flatnonzero(m.geom_bodyid == 0):
-        _geom(rec, f"world/static/geom_{g}", m, int(g))
+            geom(rec, f"{base}/{m.geom(int(g)).name or f'geom_{g}'}", m, int(g))
+        if n:
+            rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(
+                translation=buf.body_p[:n, i], quaternion=buf.body_quat[:n, i][:, [1, 2, 3, 0]]))
     rec.log("world/tool", rr.TransformAxes3D(0.1), static=True)
+    rec.log("world/target_path", rr.LineStrips3D([buf.target_p[:n]], colors=packed([TARGET_COLOR]), radii=0.002), static=True)
+    rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=packed([TOOL_COLOR]), radii=0.002), static=True)
+    rec.log("world/target", rr.Points3D.from_fields(colors=packed([TARGET_COLOR]), radii=[0.008]), static=True)
+    rec.log("world/twist/linear", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.004]), static=True)
+    rec.log("world/twist/angular", rr.Arrows3D.from_fields(colors=packed([(117, 107, 177)]), radii=[0.004]), static=True)
+    rec.log("world/manipulability/ellipsoid",
+            rr.Ellipsoids3D.from_fields(colors=packed([(49, 130, 189, 90)]), fill_mode="solid"), static=True)
+    rec.log("world/manipulability/weakest", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.005]), static=True)
+    if not n:
+        return
+    p = buf.tool_p[:n]
     rec.send_columns("world/tool", indexes=times, columns=rr.Transform3D.columns(
-        translation=buf.tool_p[:n], quaternion=buf.tool_quat[:n][:, [1, 2, 3, 0]]))
-    rec.log("world/target_path", rr.LineStrips3D([buf.target_p[:n]], colors=[(255, 170, 0)], radii=0.002), static=True)
-    rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=[(0, 160, 255)], radii=0.002), static=True)
+        translation=p, quaternion=buf.tool_quat[:n][:, [1, 2, 3, 0]]))
     rec.send_columns("world/target", indexes=times, columns=rr.Points3D.columns(positions=buf.target_p[:n]))
-    rec.log("world/target", rr.Points3D([[0.0, 0.0, 0.0]], colors=[(255, 170, 0)], radii=0.008), static=True)
+    rec.send_columns("world/twist/linear", indexes=times, columns=rr.Arrows3D.columns(
+        origins=p, vectors=buf.twist_cmd[:n, :3] * TWIST_LINEAR_SCALE))
+    rec.send_columns("world/twist/angular", indexes=times, columns=rr.Arrows3D.columns(
+        origins=p, vectors=buf.twist_cmd[:n, 3:] * TWIST_ANGULAR_SCALE))
+    quat = quat_xyzw(U)
+    rec.send_columns("world/manipulability/ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
+        centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat))
+    weakest = _continuous_sign(U[:, :, 2].copy())
+    rec.send_columns("world/manipulability/weakest", indexes=times, columns=rr.Arrows3D.columns(
+        origins=p, vectors=weakest * WEAKEST_ARROW_LENGTH))
 
 
-def _geom(rec: Any, entity: str, m: Any, g: int) -> None:
+def floor(rec: Any, entity: str, half: float = 1.0, spacing: float = 0.25) -> None:
+    """The floor (z = 0): a thin plate and grid lines."""
+    import rerun as rr
+
+    rec.log(f"{entity}/plate", rr.Boxes3D(half_sizes=[[half, half, 0.001]], centers=[[0, 0, -0.0011]],
+                                         colors=packed([(60, 75, 95)]), fill_mode="solid"), static=True)
+    ticks = np.arange(-half, half + 1e-9, spacing)
+    lines = [[[x, -half, 0.0], [x, half, 0.0]] for x in ticks] + [[[-half, y, 0.0], [half, y, 0.0]] for y in ticks]
+    rec.log(f"{entity}/grid", rr.LineStrips3D(lines, colors=packed([(170, 180, 190)]), radii=0.001), static=True)
+
+
+def _rgba(m: Any, g: int) -> Array:
+    mat = int(m.geom_matid[g])
+    rgba = m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
+    return (np.clip(rgba, 0, 1) * 255).astype(np.uint8)
+
+
+def geom(rec: Any, entity: str, m: Any, g: int) -> None:
+    """Geom g of model m as the matching Rerun primitive at its pose in its body, logged static."""
     import rerun as rr
 
     kind = int(m.geom_type[g])
     size = m.geom_size[g]
-    color = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
+    color = _rgba(m, g)
     if color[3] == 0:
         return
-    rec.log(entity, rr.Transform3D(translation=m.geom_pos[g], quaternion=m.geom_quat[g][[1, 2, 3, 0]]), static=True)
     G = mujoco.mjtGeom
-    if kind == G.mjGEOM_CAPSULE:
-        prim = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=[color])
+    if kind == G.mjGEOM_CAPSULE:  # Rerun's capsule starts at its origin and runs along +z
+        prim = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=packed([color]))
     elif kind == G.mjGEOM_CYLINDER:
-        prim = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color])
+        prim = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=packed([color]))
     elif kind == G.mjGEOM_SPHERE:
-        prim = rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[color], fill_mode="solid")
+        prim = rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=packed([color]), fill_mode="solid")
     elif kind == G.mjGEOM_ELLIPSOID:
-        prim = rr.Ellipsoids3D(half_sizes=[size], colors=[color], fill_mode="solid")
+        prim = rr.Ellipsoids3D(half_sizes=[size], colors=packed([color]), fill_mode="solid")
     elif kind == G.mjGEOM_BOX:
-        prim = rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
+        prim = rr.Boxes3D(half_sizes=[size], colors=packed([color]), fill_mode="solid")
     elif kind == G.mjGEOM_PLANE:
-        half = [size[0] or 2.0, size[1] or 2.0, 0.001]
-        prim = rr.Boxes3D(half_sizes=[half], centers=[[0, 0, -0.001]], colors=[(200, 200, 200, 255)], fill_mode="solid")
+        half = [size[0] or 1.0, size[1] or 1.0, 0.001]
+        prim = rr.Boxes3D(half_sizes=[half], centers=[[0, 0, -0.001]], colors=packed([color]), fill_mode="solid")
+    elif kind == G.mjGEOM_MESH:
+        mid = int(m.geom_dataid[g])
+        va, vn = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
+        fa, fn = int(m.mesh_faceadr[mid]), int(m.mesh_facenum[mid])
+        prim = rr.Mesh3D(vertex_positions=m.mesh_vert[va:va + vn], triangle_indices=m.mesh_face[fa:fa + fn],
+                         albedo_factor=color)
     else:
         return
-    rec.log(entity, prim, static=True)
+    rec.log(entity, rr.Transform3D(translation=m.geom_pos[g], quaternion=m.geom_quat[g][[1, 2, 3, 0]]), prim, static=True)
 
 
-def blueprint() -> Any:
+# ---------------------------------------------------------------- blueprint
+
+
+def blueprint(prefixes: list[str] | None = None) -> Any:
+    """3D view beside tabs of time series (manipulability, joints, tracking, solver) on the
+    `sim_time` timeline. With several `prefixes` (e.g. `runs/dls/`), each plot overlays the
+    same series of every run."""
     import rerun.blueprint as rrb
 
-    def ts(name: str, *origins: str) -> Any:
-        return rrb.TimeSeriesView(name=name, contents=[f"/{o}/**" for o in origins])
+    pre = prefixes or [""]
 
+    def ts(name: str, *entities: str) -> Any:
+        return rrb.TimeSeriesView(name=name, contents=[f"/{p}{e}" for p in pre for e in entities])
+
+    joints_pos = rrb.Grid(*[ts(f"{j} position", f"joints/{j}/position") for j in JOINT_LABELS], grid_columns=2, name="Positions")
+    joints_vel = rrb.Grid(*[ts(f"{j} velocity", f"joints/{j}/velocity") for j in JOINT_LABELS], grid_columns=2, name="Velocities")
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(name="3D", origin="/world"),
+            rrb.Spatial3DView(name="3D", origin="/world",
+                              eye_controls=rrb.EyeControls3D(position=(1.3, -1.3, 0.9), look_target=(0.1, 0.0, 0.35),
+                                                             eye_up=(0.0, 0.0, 1.0))),
             rrb.Tabs(
-                rrb.Vertical(ts("Manipulability", "manipulability/yoshikawa", "manipulability/sigma_min"),
-                             ts("Condition number", "manipulability/condition"), ts("Singularity factors", "singularity/factors"),
-                             name="Manipulability"),
-                rrb.Vertical(ts("Joint positions", "joints/position", "joints/limits"),
-                             ts("Joint velocities", "joints/velocity", "joints/velocity_cmd", "joints/velocity_limit"), name="Joints"),
-                rrb.Vertical(ts("Position error", "tracking/position_error"), ts("Orientation error", "tracking/orientation_error"),
-                             name="Tracking"),
-                rrb.Vertical(ts("Damping and alpha", "solver/damping", "solver/alpha"), ts("Controller time", "solver/time_us"),
-                             rrb.TextLogView(name="Events", origin="/singularity/events"), name="Solver"),
+                rrb.Vertical(ts("Singular values", "manipulability/sigma"), ts("Yoshikawa", "manipulability/yoshikawa"),
+                             ts("Condition number", "manipulability/condition"),
+                             ts("Singularity factors", "singularity/factors"), name="Manipulability"),
+                rrb.Tabs(joints_pos, joints_vel, name="Joints"),
+                rrb.Vertical(ts("Position error", "tracking/position_error"),
+                             ts("Orientation error", "tracking/orientation_error"), name="Tracking"),
+                rrb.Vertical(ts("Damping", "solver/damping"), ts("Alpha", "solver/alpha"),
+                             ts("Status and iterations", "solver/status", "solver/iterations"),
+                             ts("Active limits", "solver/active_limits"), ts("Controller time", "solver/time_us"),
+                             rrb.TextLogView(name="Events", contents=[f"/{p}events" for p in pre]), name="Solver"),
             ),
             column_shares=[3, 2],
         ),
@@ -191,66 +423,115 @@ def blueprint() -> Any:
 # ---------------------------------------------------------------- reading back
 
 
-def read(path: str | Path) -> tuple[RunInfo, RunBuffers, dict[str, Any]]:
-    """RunInfo, the RunBuffers rebuilt from the recorded series, and the run's own summary."""
+@dataclass
+class Scan:
+    """What a recording holds: its `run` properties, and per time-series entity the recorded
+    steps (n,), values (n, k) sorted by step, and series names."""
+
+    props: dict[str, Any]
+    steps: dict[str, Array]
+    values: dict[str, Array]
+    names: dict[str, list[str]]
+    has_blueprint: bool
+    ended: bool
+    paths: dict[str, Array]
+
+
+def scan(path: str | Path) -> Scan:
+    """Read every chunk of a recording; RecordingError if it is not a readable rrc recording."""
     from rerun.chunk import RrdReader
 
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     try:
-        store = RrdReader(str(path)).store()
-        chunks = list(store.stream())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            reader = RrdReader(str(path))
+            has_bp = bool(reader.blueprints())
+            chunks = list(reader.store().stream())
     except Exception as exc:
-        raise RecordingError(f"{path}: not a readable Rerun recording ({type(exc).__name__}: {exc})") from None
+        raise RecordingError(f"{path}: not a readable Rerun recording, or truncated ({exc})") from None
     props: dict[str, Any] = {}
-    series: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    ended = False
+    parts: dict[str, list[tuple[Array, Array]]] = {}
+    names: dict[str, list[str]] = {}
+    paths: dict[str, Array] = {}
     for ch in chunks:
         rb = ch.to_record_batch()
-        names = rb.schema.names
+        cols = rb.schema.names
         ep = ch.entity_path.lstrip("/")
         if ep == "__properties/run":
-            for nm in names:
-                if nm != "rerun.controls.RowId":
-                    vals = rb.column(nm).to_pylist()[0]
-                    props[nm] = vals
-        elif not ch.is_static and "Scalars:scalars" in names and ep in SERIES:
-            steps = np.asarray(rb.column("step").to_pylist(), dtype=np.int64)
-            vals = np.asarray(rb.column("Scalars:scalars").to_pylist(), dtype=np.float64)
-            series.setdefault(ep, []).append((steps, vals))
+            props.update({c: rb.column(c).to_pylist()[0] for c in cols if not c.startswith("rerun.")})
+        elif ep == "__properties/end":
+            ended = True
+        elif "Scalars:scalars" in cols and "step" in cols:
+            col = rb.column("Scalars:scalars")
+            flat = col.flatten().to_numpy(zero_copy_only=False).astype(np.float64)
+            parts.setdefault(ep, []).append((rb.column("step").to_numpy(), flat.reshape(len(col), -1)))
+        elif ch.is_static and "SeriesLines:names" in cols:
+            names[ep] = list(rb.column("SeriesLines:names").to_pylist()[0])
+        elif ch.is_static and "LineStrips3D:strips" in cols and ep in ("world/tool_path", "world/target_path"):
+            strip = rb.column("LineStrips3D:strips").flatten().flatten().flatten().to_numpy(zero_copy_only=False)
+            paths[ep] = strip.astype(np.float64).reshape(-1, 3)
     if "schema_version" not in props:
-        raise RecordingError(f"{path}: not a recording written by rrc (no run properties)")
+        raise RecordingError(f"{path}: a Rerun file, but not a recording written by rrc (no run properties)")
     version = int(_scalar(props["schema_version"]))
     if version != SCHEMA_VERSION:
         raise RecordingError(f"{path}: schema version {version}; this rrc reads version {SCHEMA_VERSION}")
-    info = RunInfo(
-        scenario=_scalar(props["scenario"]), scenario_path=_scalar(props["scenario_path"]),
-        description=_scalar(props["description"]), solver=_scalar(props["solver"]),
-        params=json.loads(_scalar(props["params_json"])), gains=json.loads(_scalar(props["gains_json"])),
-        control_rate_hz=float(_scalar(props["control_rate_hz"])), joint_lower=list(props["joint_lower"]),
-        joint_upper=list(props["joint_upper"]), velocity_limit=list(props["velocity_limit"]),
-        completed=bool(_scalar(props["completed"])), stop_reason=_scalar(props["stop_reason"]),
+    if not ended:
+        raise RecordingError(f"{path}: the recording does not end with its end marker (truncated or still being written)")
+    steps, values = {}, {}
+    for ep, ps in parts.items():
+        s = np.concatenate([p[0] for p in ps])
+        v = np.concatenate([p[1] for p in ps])
+        order = np.argsort(s, kind="stable")
+        steps[ep], values[ep] = s[order], v[order]
+    return Scan(props, steps, values, names, has_bp, ended, paths)
+
+
+def info_from_props(props: dict[str, Any]) -> RunInfo:
+    g = lambda k, d="": _scalar(props.get(k, d))  # noqa: E731
+    stop = g("stop_reason")
+    return RunInfo(
+        scenario=g("scenario"), scenario_path=g("scenario_path"), description=g("description"), solver=g("solver"),
+        params=json.loads(g("params_json", "{}")), gains=json.loads(g("gains_json", "{}")),
+        control_rate_hz=float(g("control_rate_hz")), joint_lower=[float(x) for x in props["joint_lower"]],
+        joint_upper=[float(x) for x in props["joint_upper"]], velocity_limit=[float(x) for x in props["velocity_limit"]],
+        completed=bool(g("completed")), stop_reason="" if stop == "none" else stop,
     )
-    n = int(_scalar(props["steps"]))
+
+
+def read(path: str | Path) -> tuple[RunInfo, RunBuffers, dict[str, Any]]:
+    """RunInfo, the RunBuffers rebuilt from the recorded series alone (the fields `metrics`
+    uses), and the run's own summary as stored."""
+    return from_scan(scan(path), path)
+
+
+def from_scan(sc: Scan, path: str | Path = "recording") -> tuple[RunInfo, RunBuffers, dict[str, Any]]:
+    """`read` for an already scanned file."""
+    info = info_from_props(sc.props)
+    n = int(_scalar(sc.props["steps"]))
     buf = RunBuffers.allocate(n, 0)
     buf.n = n
     buf.t[:] = np.arange(n) * (1.0 / info.control_rate_hz)
-    for entity, (fname, col, _) in SERIES.items():
-        parts = series.get(entity)
-        if not parts:
-            raise RecordingError(f"{path}: series {entity} is missing (truncated file?)")
-        steps = np.concatenate([p[0] for p in parts])
-        vals = np.concatenate([p[1] for p in parts])
-        if len(steps) != n or set(np.unique(steps)) != set(range(n)):
-            raise RecordingError(f"{path}: series {entity} has {len(steps)} rows, expected {n} (truncated file?)")
-        order = np.argsort(steps, kind="stable")
-        vals = vals[order]
-        target = getattr(buf, fname)
-        if col is not None:
-            target[:, col] = vals[:, 0]
-        else:
-            target[:] = vals.reshape(target.shape).astype(target.dtype)
-    return info, buf, json.loads(_scalar(props["summary_json"]))
+    for s in SERIES:
+        if not s.readback:
+            continue
+        vals = sc.values.get(s.entity)
+        got = 0 if vals is None else len(vals)
+        if got != n or (n and not np.array_equal(sc.steps[s.entity], np.arange(n))):
+            raise RecordingError(f"{path}: series {s.entity} has {got} rows, expected {n} (truncated or damaged file)")
+        for j, rb in enumerate(s.readback):
+            if rb is None or n == 0:
+                continue
+            field, idx = rb
+            target = getattr(buf, field)
+            if idx is None:
+                target[:] = vals[:, j].astype(target.dtype)
+            else:
+                target[:, idx] = vals[:, j].astype(target.dtype)
+    return info, buf, json.loads(_scalar(sc.props["summary_json"]))
 
 
 def _scalar(v: Any) -> Any:

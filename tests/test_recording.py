@@ -1,0 +1,334 @@
+"""Recordings read back with rerun's own reader: entity paths, lengths, blueprint, properties,
+recorded numbers against the run's buffers and independent references; inspect, compare,
+bad files; `rerun rrd verify` on every file written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from controller import cli, compare, metrics, recording, scenario, sim
+from controller.arm import Arm
+from controller.metrics import TIMING_KEYS
+
+SHORT = {"segments.1.duration": "0.5"}  # circle: 0.2 s hold, 0.5 s circle, 0.5 s hold -> 601 steps
+RERUN = Path(sys.executable).with_name("rerun")
+
+
+def _run(solver: str = "dls", stop_after: int | None = None, **params: float):
+    scn = scenario.load("circle", dict(SHORT), solver=solver)
+    p = scenario.solver_params(scn, solver, **params) if params else None
+    calls = {"n": 0}
+
+    def stop() -> str:
+        calls["n"] += 1
+        return "interrupted by SIGINT" if stop_after is not None and calls["n"] >= stop_after else ""
+
+    info, buf = sim.run(scn, solver, p, stop_check=stop)
+    return info, buf, metrics.summary(info, buf)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rec")
+    out = {}
+    for key, kw in {"dls": {}, "dls_damped": {"damping": 0.2}, "qp": {"solver": "qp"}}.items():
+        info, buf, summ = _run(**kw)
+        path = d / f"{key}.rrd"
+        recording.write(path, info, buf, summ)
+        out[key] = (path, info, buf, summ)
+    info, buf, summ = _run(stop_after=123)
+    path = d / "interrupted.rrd"
+    recording.write(path, info, buf, summ)
+    out["interrupted"] = (path, info, buf, summ)
+    cmp_path = d / "compare.rrd"
+    labs, summaries = compare.compare([out[k][0] for k in ("dls", "dls_damped", "qp")], cmp_path)
+    out["compare"] = (cmp_path, labs, summaries)
+    return out
+
+
+def _chunks(path: Path):
+    """entity path (no leading /) -> list of record batches, static and temporal."""
+    got: dict[str, list] = {}
+    for ch in RrdReader(str(path)).store().stream():
+        got.setdefault(ch.entity_path.lstrip("/"), []).append((ch.is_static, ch.to_record_batch()))
+    return got
+
+
+def _temporal(chunks, entity: str, column: str) -> tuple[np.ndarray, list]:
+    """Steps and the column's per-row values (python lists) of a temporal entity, by step."""
+    steps, vals = [], []
+    for static, rb in chunks[entity]:
+        if not static and column in rb.schema.names:
+            steps += rb.column("step").to_pylist()
+            vals += rb.column(column).to_pylist()
+    order = np.argsort(steps, kind="stable")
+    return np.asarray(steps)[order], [vals[i] for i in order]
+
+
+def _props(chunks) -> dict:
+    (_, rb), = chunks["__properties/run"]
+    return {n: rb.column(n).to_pylist()[0] for n in rb.schema.names if not n.startswith("rerun.")}
+
+
+def _one(v):
+    return v[0] if isinstance(v, list) and len(v) == 1 else v
+
+
+def test_entity_paths(runs):
+    path, info, buf, _ = runs["dls"]
+    ch = _chunks(path)
+    m = Arm().model
+    expected = {s.entity for s in recording.SERIES}
+    expected |= {f"world/robot/{name}" for name in buf.body_names}
+    for b, name in zip(range(1, m.nbody), buf.body_names):
+        expected |= {f"world/robot/{name}/{m.geom(int(g)).name}" for g in np.flatnonzero(m.geom_bodyid == b)}
+    expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
+                 "world/tool_path", "world/twist/linear", "world/twist/angular", "world/manipulability/ellipsoid",
+                 "world/manipulability/weakest", "__properties/run", "__properties/end"}
+    missing = expected - set(ch)
+    assert not missing, missing
+    assert len([s for s in recording.SERIES if s.entity.startswith("joints/")]) == 12
+    # Every geom of the model, as its primitive type: the arm has 20, 18 cylinders and 2 capsules.
+    kinds = {}
+    for ep, parts in ch.items():
+        if ep.startswith("world/robot/") and ep.count("/") == 3:
+            cols = {n.split(":")[0] for _, rb in parts for n in rb.schema.names if ":" in n}
+            kinds[ep] = cols - {"Transform3D"}
+    assert len(kinds) == int(np.count_nonzero(m.geom_bodyid != 0))  # the floor (world body) is world/floor
+    assert sum(v == {"Cylinders3D"} for v in kinds.values()) == 18 and sum(v == {"Capsules3D"} for v in kinds.values()) == 2
+
+
+def test_series_lengths_equal_step_count(runs):
+    for key in ("dls", "interrupted"):
+        path, info, buf, summ = runs[key]
+        ch = _chunks(path)
+        n = buf.n
+        assert summ["steps"] == n
+        for s in recording.SERIES:
+            steps, vals = _temporal(ch, s.entity, "Scalars:scalars")
+            assert np.array_equal(steps, np.arange(n)), s.entity
+            assert all(len(v) == len(s.names) for v in vals), s.entity
+        for ep, col in [("world/tool", "Transform3D:translation"), ("world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes"),
+                        ("world/twist/linear", "Arrows3D:vectors"), ("world/robot/wrist_3_link", "Transform3D:quaternion")]:
+            steps, _ = _temporal(ch, ep, col)
+            assert np.array_equal(steps, np.arange(n)), ep
+
+
+def test_recorded_numbers_equal_buffers(runs):
+    path, info, buf, _ = runs["dls"]
+    ch = _chunks(path)
+    n = buf.n
+    for s in recording.SERIES:
+        _, vals = _temporal(ch, s.entity, "Scalars:scalars")
+        vals = np.asarray(vals)
+        for j, rb in enumerate(s.readback):
+            if rb is None:
+                continue
+            field, idx = rb
+            ref = getattr(buf, field)[:n]
+            ref = ref if idx is None else ref[:, idx]
+            assert np.array_equal(vals[:, j], ref.astype(np.float64)), (s.entity, j)
+    for j, name in enumerate(recording.JOINT_LABELS):
+        _, pos = _temporal(ch, f"joints/{name}/position", "Scalars:scalars")
+        _, vel = _temporal(ch, f"joints/{name}/velocity", "Scalars:scalars")
+        pos, vel = np.asarray(pos), np.asarray(vel)
+        assert np.all(pos[:, 1] == info.joint_lower[j]) and np.all(pos[:, 2] == info.joint_upper[j])
+        assert np.all(vel[:, 2] == info.velocity_limit[j]) and np.all(vel[:, 3] == -info.velocity_limit[j])
+    # Translational singular values against numpy's SVD of J[:3] (an independent reference).
+    sv_ref = np.linalg.svd(buf.J[:n, :3, :], compute_uv=False)
+    _, sv = _temporal(ch, "manipulability/translational_sigma", "Scalars:scalars")
+    np.testing.assert_allclose(np.asarray(sv), sv_ref, rtol=0, atol=1e-12)
+    # Active limits against a per-step loop over the definition.
+    _, act = _temporal(ch, "solver/active_limits", "Scalars:scalars")
+    ref = []
+    for k in range(n):
+        p = sum(1 for j in range(6) if buf.q[k, j] - info.joint_lower[j] < recording.POSITION_LIMIT_TOL
+                or info.joint_upper[j] - buf.q[k, j] < recording.POSITION_LIMIT_TOL)
+        v = sum(1 for j in range(6) if abs(buf.qdot_cmd[k, j]) >= info.velocity_limit[j] * (1 - recording.VELOCITY_LIMIT_TOL))
+        ref.append(p + v >= 0 and [p + v, p, v])
+    assert np.asarray(act)[:, 1:].tolist() == [r[1:] for r in ref]
+
+
+def test_recorded_3d_matches_run(runs):
+    """Float32 3D components: to float32 precision (rel 1e-6) against the buffers / the SVD."""
+    path, info, buf, _ = runs["dls"]
+    ch = _chunks(path)
+    n = buf.n
+    _, p = _temporal(ch, "world/tool", "Transform3D:translation")
+    np.testing.assert_allclose(np.asarray(p).reshape(n, 3), buf.tool_p[:n], atol=1e-6)
+    _, q = _temporal(ch, "world/robot/forearm_link", "Transform3D:quaternion")
+    i = buf.body_names.index("forearm_link")
+    np.testing.assert_allclose(np.asarray(q).reshape(n, 4), buf.body_quat[:n, i][:, [1, 2, 3, 0]], atol=1e-6)
+    _, v = _temporal(ch, "world/twist/linear", "Arrows3D:vectors")
+    np.testing.assert_allclose(np.asarray(v).reshape(n, 3), buf.twist_cmd[:n, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
+    # Ellipsoid: half-sizes are the scaled singular values; its rotation maps axis i to the
+    # i-th left singular vector (up to sign).
+    U, s, _ = np.linalg.svd(buf.J[:n, :3, :])
+    _, hs = _temporal(ch, "world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes")
+    np.testing.assert_allclose(np.asarray(hs).reshape(n, 3), s * recording.ELLIPSOID_SCALE, rtol=1e-6)
+    _, quat = _temporal(ch, "world/manipulability/ellipsoid", "Ellipsoids3D:quaternions")
+    quat = np.asarray(quat, float).reshape(n, 4)
+    x, y, z, w = quat.T
+    R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                  np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                  np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
+    dots = np.abs(np.einsum("nij,nij->nj", R, U))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-5)
+    # The weakest direction: |u^T J_v| equals the smallest singular value (to float32 precision).
+    _, wk = _temporal(ch, "world/manipulability/weakest", "Arrows3D:vectors")
+    u = np.asarray(wk, float).reshape(n, 3) / recording.WEAKEST_ARROW_LENGTH
+    np.testing.assert_allclose(np.linalg.norm(np.einsum("ni,nij->nj", u, buf.J[:n, :3, :]), axis=1), s[:, 2], rtol=1e-5)
+
+
+def test_blueprint_stored(runs):
+    for path in (runs["dls"][0], runs["compare"][0]):
+        r = RrdReader(str(path))
+        (bp,) = r.blueprints()
+        names, classes, queries, timeline = [], [], [], None
+        for ch in r.stream(store=bp):
+            rb = ch.to_record_batch()
+            cols = rb.schema.names
+            if "ViewBlueprint:class_identifier" in cols:
+                classes += [_one(v) for v in rb.column("ViewBlueprint:class_identifier").to_pylist()]
+                names += [_one(v) for v in rb.column("ViewBlueprint:display_name").to_pylist()]
+            if "ViewContents:query" in cols:
+                queries += [q for row in rb.column("ViewContents:query").to_pylist() for q in row]
+            if "TimePanelBlueprint:timeline" in cols:
+                timeline = rb.column("TimePanelBlueprint:timeline").to_pylist()[0]
+        assert "3D" in names and "3D" in classes and "TextLog" in classes and classes.count("TimeSeries") >= 20
+        assert {"Singular values", "Yoshikawa", "Position error", "Damping", "Active limits", "wrist_2 position"} <= set(names)
+        assert _one(timeline) == "sim_time"
+        if path == runs["compare"][0]:
+            for lab in runs["compare"][1]:
+                assert f"/runs/{lab}/manipulability/yoshikawa" in queries
+
+
+def test_properties(runs):
+    for key, completed in (("dls", True), ("qp", True), ("interrupted", False)):
+        path, info, buf, summ = runs[key]
+        p = _props(_chunks(path))
+        assert _one(p["schema_version"]) == recording.SCHEMA_VERSION
+        assert _one(p["scenario"]) == "circle"
+        assert _one(p["solver"]) == info.solver
+        assert bool(_one(p["completed"])) is completed
+        assert _one(p["steps"]) == buf.n
+        assert json.loads(_one(p["params_json"])) == json.loads(json.dumps(info.params))
+    path, info, buf, summ = runs["interrupted"]
+    assert buf.n == 123 and "interrupted by SIGINT" in _one(_props(_chunks(path))["stop_reason"])
+    _, rows = _temporal(_chunks(path), "events", "TextLog:text")
+    assert any("interrupted by SIGINT" in r[0] for r in rows)
+
+
+def test_read_back_rebuilds_summary(runs):
+    for key in ("dls", "qp", "interrupted"):
+        path, info, buf, summ = runs[key]
+        info2, buf2, stored = recording.read(path)
+        assert stored == json.loads(json.dumps(summ))
+        again = metrics.summary(info2, buf2)
+        assert _close(again, summ)
+        assert info2.completed == info.completed and info2.stop_reason == info.stop_reason
+
+
+def _close(a, b, tol=1e-9) -> bool:
+    """Every key equal, numbers to tol, except timing (JSON-normalised: tuples as lists)."""
+    a, b = json.loads(json.dumps(a)), json.loads(json.dumps(b))
+    assert set(a) == set(b)
+    for k in a:
+        if k in TIMING_KEYS:
+            continue
+        x, y = a[k], b[k]
+        if isinstance(x, float):
+            assert abs(x - y) <= tol, k
+        elif isinstance(x, list):
+            assert len(x) == len(y), k
+            for e, f in zip(x, y):
+                for kk in e:
+                    assert (abs(e[kk] - f[kk]) <= tol) if isinstance(e[kk], float) else e[kk] == f[kk], (k, kk)
+        else:
+            assert x == y, k
+    return True
+
+
+def test_inspect_matches_run_summary(runs, capsys):
+    for key in ("dls", "interrupted"):
+        path, info, buf, summ = runs[key]
+        assert cli.main(["inspect", str(path), "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert _close(out["summary"], summ)
+        assert cli.main(["inspect", str(path)]) == 0
+        text = capsys.readouterr().out
+        assert "circle" in text and info.solver in text
+
+
+def test_bad_and_truncated_files_exit_2(runs, tmp_path, capsys):
+    good = runs["dls"][0].read_bytes()
+    cases = {"text.rrd": b"not a recording at all\n", "half.rrd": good[: len(good) // 2], "empty.rrd": b""}
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+    for name in [*cases, "missing.rrd"]:
+        assert cli.main(["inspect", str(tmp_path / name)]) == 2, name
+        err = capsys.readouterr().err
+        assert err.startswith("rrc: error:") and str(tmp_path / name) in err, (name, err)
+    assert "truncated" in (cli.main(["inspect", str(tmp_path / "half.rrd")]) == 2 and capsys.readouterr().err)
+    # A valid Rerun file that rrc did not write.
+    import rerun as rr
+
+    rec = rr.RecordingStream("other")
+    rec.save(tmp_path / "other.rrd")
+    rec.log("x", rr.Points3D([[0, 0, 0]]))
+    rec.disconnect()
+    assert cli.main(["inspect", str(tmp_path / "other.rrd")]) == 2
+    assert "not a recording written by rrc" in capsys.readouterr().err
+
+
+def test_compare_overlays_every_run(runs, capsys):
+    path, labs, summaries = runs["compare"]
+    assert labs == ["dls_damping_0.05", "dls_damping_0.2", "qp_damping_0.01"] or len(set(labs)) == 3
+    assert len(set(labs)) == 3
+    ch = _chunks(path)
+    for lab, key in zip(labs, ("dls", "dls_damped", "qp")):
+        src = _chunks(runs[key][0])
+        for s in recording.SERIES:
+            steps, vals = _temporal(ch, f"runs/{lab}/{s.entity}", "Scalars:scalars")
+            ref_steps, ref = _temporal(src, s.entity, "Scalars:scalars")
+            assert np.array_equal(steps, ref_steps) and vals == ref, (lab, s.entity)
+        assert f"world/runs/{lab}/tool_path" in ch
+        assert _close(summaries[labs.index(lab)], runs[key][3])
+    table = compare.table(labs, summaries)
+    assert all(lab in table.splitlines()[0] for lab in labs)
+    # Through the CLI.
+    out = path.with_name("compare_cli.rrd")
+    assert cli.main(["compare", str(runs["dls"][0]), str(runs["qp"][0]), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "pos error rms [mm]" in printed and out.is_file()
+    assert cli.main(["compare", str(runs["dls"][0]), str(path.with_name("nope.rrd")), "-o", str(out)]) == 2
+
+
+def test_labels_name_what_differs():
+    from controller.buffers import RunInfo
+
+    def info(solver, **params):
+        return RunInfo("circle", "", "", solver, params, {"position": 10.0}, 500.0, [0.0] * 6, [1.0] * 6, [1.0] * 6)
+
+    assert compare.labels([info("dls", damping=0.05), info("dls", damping=0.1)]) == ["damping_0.05", "damping_0.1"]
+    assert compare.labels([info("dls", damping=0.05), info("qp", damping=0.05, eps=1e-7)]) == ["dls", "qp"]
+    assert compare.labels([info("dls", damping=0.05), info("dls", damping=0.05)]) == ["run_0", "run_1"]
+
+
+def test_rerun_verify_passes_on_every_file(runs, tmp_path):
+    files = [runs[k][0] for k in ("dls", "dls_damped", "qp", "interrupted", "compare")]
+    # An interrupted run that stopped at its first step.
+    info, buf, summ = _run(stop_after=1)
+    assert buf.n == 1 and not info.completed
+    files.append(recording.write(tmp_path / "one_step.rrd", info, buf, summ))
+    for f in files:
+        res = subprocess.run([str(RERUN), "rrd", "verify", str(f)], capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, (f, res.stdout, res.stderr)
+    assert recording.read(files[-1])[1].n == 1
