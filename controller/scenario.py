@@ -366,6 +366,11 @@ def _solver_params(name: str, t: _Table) -> Any:
         meta = f.metadata
         if meta.get("choices") is not None or isinstance(f.default, str):
             values[f.name] = t.string(f.name, f.default, meta.get("choices"))
+        elif isinstance(f.default, tuple):  # a fixed-length vector of numbers, e.g. task weights
+            vec = t.vector(f.name, len(f.default))
+            for i, x in enumerate(vec or ()):
+                t.ctx.check_number(f"{t.name(f.name)}[{i}]", x, positive=meta.get("positive", False), minimum=meta.get("minimum"))
+            values[f.name] = vec
         else:
             values[f.name] = t.number(f.name, f.default, positive=meta.get("positive", False), minimum=meta.get("minimum"))
     t.done()

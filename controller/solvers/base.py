@@ -22,7 +22,9 @@ class Status(IntEnum):
     OK = 0
     SINGULAR = 1  # closed-form solve impossible: J numerically singular
     FALLBACK = 2  # the QP failed or was infeasible; the clipped damped solution was used
-    SCALED = 3  # solved, then scaled down to respect joint speed limits
+    SCALED = 3  # solved, then scaled down uniformly to respect the joint speed limits
+    SLOWED = 4  # approach scaling slowed the part of the twist that drives toward a singularity
+    DAMPED = 5  # direction-preserving QP: alpha ~ 0, the damped solution inside the bounds was used
 
 
 @dataclass(frozen=True)
@@ -39,16 +41,31 @@ class SolverResult:
     """What one `solve` produced. `qdot` (6,) [rad/s] is the command.
 
     `ok` is False when the step failed (counted in `solver_failures`); `damping` is the
-    lambda actually applied (0 for none); `alpha` the fraction of the twist realised (QP),
-    `iterations` the solver's iteration count (0 for closed forms).
+    lambda actually applied [m] (0 for none; for per-direction methods the largest of
+    `damping_dir`); `damping_dir` (6,) [m] the damping per singular direction, ordered as
+    `sigma` (descending singular values; a uniform lambda repeats in all six); `sigma` (6,)
+    the singular values of the weighted Jacobian when the solver computed an SVD this step
+    (`has_sigma`), else NaN; `alpha` the fraction of the twist realised (QP direction mode,
+    approach scaling, uniform scaling: 1 when none); `iterations` the backend's iteration
+    count (0 for closed forms); `backend_time_us` [us] the time inside the QP backend (0
+    when no QP was solved).
     """
 
     qdot: Array = field(default_factory=lambda: np.zeros(6))
     ok: bool = True
     status: Status = Status.OK
     damping: float = 0.0
+    damping_dir: Array = field(default_factory=lambda: np.zeros(6))
+    sigma: Array = field(default_factory=lambda: np.full(6, np.nan))
+    has_sigma: bool = False
     alpha: float = 1.0
     iterations: int = 0
+    backend_time_us: float = 0.0
+
+    def set_damping(self, lam: float) -> None:
+        """Record one uniform damping lambda [m]."""
+        self.damping = lam
+        self.damping_dir[:] = lam
 
 
 class Solver(Protocol):

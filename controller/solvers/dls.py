@@ -1,6 +1,9 @@
-"""`dls`: damped least squares, qdot = J^T (J J^T + lambda^2 I)^-1 v.
+"""`dls`: damped least squares with a fixed damping lambda,
 
-It minimises |J qdot - v|^2 + lambda^2 |qdot|^2, so |qdot| <= |v| / (2 lambda) whatever J is.
+    qdot = J_w^T (J_w J_w^T + lambda^2 I)^-1 v_w,   J_w = W J, v_w = W v (see `weights`).
+
+It minimises |J_w qdot - v_w|^2 + lambda^2 |qdot|^2, so |qdot| <= |v_w| / (2 lambda) whatever
+J is. The price is a tracking error everywhere, also far from singularities.
 """
 
 from __future__ import annotations
@@ -11,12 +14,14 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..rotations import Array
-from .base import Context, SolverResult, Status, param
+from .base import Context, SolverResult, param
+from .closed_form import ClosedForm, DampedParams
 from .registry import register
 
 
+
 @dataclass(frozen=True)
-class DLSParams:
+class DLSParams(DampedParams):
     damping: float = param(0.05, "m", "lambda, fixed damping", minimum=0.0)
 
 
@@ -34,13 +39,12 @@ def damped_solve(J: Array, v: Array, lam: float, A: Array, out: Array) -> Array:
 
 
 @register("dls", DLSParams, "damped least squares with fixed damping lambda")
-class DLS:
+class DLS(ClosedForm):
     def __init__(self, params: DLSParams, context: Context) -> None:
+        super().__init__(params, context)
         self.lam = params.damping
-        self.result = SolverResult(damping=self.lam)
         self._A = np.empty((6, 6))
 
-    def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
-        damped_solve(J, v, self.lam, self._A, self.result.qdot)
-        self.result.status = Status.OK
-        return self.result
+    def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
+        damped_solve(Jw, vw, self.lam, self._A, r.qdot)
+        r.set_damping(self.lam)

@@ -1,4 +1,5 @@
-"""`inverse`: the exact solution of J qdot = v, with no protection near singularities."""
+"""`inverse`: the exact solution of J qdot = v, with no protection near singularities
+(unless the shared joint-speed safety options are switched on, see `safety`)."""
 
 from __future__ import annotations
 
@@ -9,32 +10,37 @@ from scipy.linalg import lapack
 
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
+from .closed_form import ClosedForm, ClosedFormParams
 from .registry import register
 
 
 @dataclass(frozen=True)
-class InverseParams:
+class InverseParams(ClosedFormParams):
     rcond_min: float = param(1e-12, "-", "reciprocal condition number (1-norm estimate) below "
                              "which J counts as numerically singular", positive=True)
 
 
-@register("inverse", InverseParams, "exact J^-1 v; fails (commands zero) where J is numerically singular")
-class Inverse:
-    def __init__(self, params: InverseParams, context: Context) -> None:
-        self.params = params
-        self.result = SolverResult()
+def lu_solve(J: Array, v: Array, rcond_min: float, out: Array) -> bool:
+    """out = J^-1 v; False (out untouched) when J is numerically singular."""
+    lu, piv, info = lapack.dgetrf(J)
+    rcond = 0.0
+    if info == 0:
+        rcond, _ = lapack.dgecon(lu, np.abs(J).sum(axis=0).max(), norm="1")
+    if info != 0 or not rcond >= rcond_min:
+        return False
+    x, _ = lapack.dgetrs(lu, piv, v)
+    out[:] = x
+    return True
 
-    def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
-        r = self.result
-        lu, piv, info = lapack.dgetrf(J)
-        rcond = 0.0
-        if info == 0:
-            rcond, _ = lapack.dgecon(lu, np.abs(J).sum(axis=0).max(), norm="1")
-        if info != 0 or rcond < self.params.rcond_min:
+
+@register("inverse", InverseParams, "exact J^-1 v; fails (commands zero) where J is numerically singular")
+class Inverse(ClosedForm):
+    def __init__(self, params: InverseParams, context: Context) -> None:
+        super().__init__(params, context)
+        self.rcond_min = params.rcond_min
+
+    def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
+        r.set_damping(0.0)
+        if not lu_solve(Jw, vw, self.rcond_min, r.qdot):
             r.qdot[:] = 0.0
             r.ok, r.status = False, Status.SINGULAR
-            return r
-        x, _ = lapack.dgetrs(lu, piv, v)
-        r.qdot[:] = x
-        r.ok, r.status = True, Status.OK
-        return r

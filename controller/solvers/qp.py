@@ -1,19 +1,45 @@
-"""`qp`: least-squares twist tracking inside joint position and velocity limits.
+"""`qp`: twist tracking inside joint position, velocity and (optionally) acceleration limits.
 
-    minimise   |J qdot - v|^2 + lambda^2 |qdot|^2
-    subject to lb <= qdot <= ub,
-    lb = max(-qdot_max, k (q_min + margin - q)),  ub = min(qdot_max, k (q_max - margin - q))
+Least-squares mode (`mode = "least-squares"`, the default):
 
-The position bounds make a joint approach its limit exponentially at rate k [1/s], so it
-slows down before the limit instead of being stopped at it. The problem is convex, so when
-the unconstrained minimiser (the damped least-squares solution) lies inside the box it is
-the answer and no QP is solved. Otherwise OSQP, kept as one persistent, warm-started solver
-object, solves it; the result is clipped to the box because OSQP's tolerance leaves errors
-of order eps on active bounds. Any other installed qpsolvers backend can be named instead.
+    minimise   |J_w qdot - v_w|^2 + lambda^2 |qdot|^2       (J_w = W J, v_w = W v, see `weights`)
+    subject to l <= qdot <= u
+
+Direction-preserving mode (`mode = "direction"`, as in Drake's DifferentialInverseKinematics):
+
+    maximise alpha in [0, 1]  subject to  J qdot = alpha v,  l <= qdot <= u
+
+so the tool moves along the commanded twist, slower, instead of drifting sideways. For this
+6-joint arm J is square: where it is invertible the feasible set is the segment
+qdot = alpha J^-1 v and the problem is solved exactly by a ratio test over the six bounds (no
+iterative solver needed). Never stuck: when the largest feasible alpha is below `alpha_min`
+(at a singularity J^-1 v is huge; at an exactly singular J only alpha = 0 is feasible), the
+least-squares-mode (damped) solution inside the bounds is commanded instead (status DAMPED),
+so the arm keeps moving where it can. `alpha` is recorded every step (1 in least-squares mode).
+
+The bounds, per joint:
+
+    l0 = max(-qdot_max, k (q_min + margin - q)),  u0 = min(qdot_max, k (q_max - margin - q))
+    with acceleration limits (a_max > 0):  l = max(l0, qdot_prev - a_max dt),  u = min(u0, qdot_prev + a_max dt)
+
+The position bounds make a joint approach its limit exponentially at rate k [1/s]. Where the
+acceleration window does not meet [l0, u0] (the arm was moving too fast toward a position
+limit) the position and velocity limits win: the box collapses to the end of [l0, u0] nearest
+the window. qdot_prev is the solver's own previous command (zero before the first step).
+
+Least-squares mode is convex, so when the unconstrained minimiser (the damped least-squares
+solution) lies inside the box it is the answer and no QP is solved (the fast path). Otherwise
+OSQP, kept as one persistent, warm-started solver object, solves it; any other installed
+qpsolvers backend can be named instead. A failed or infeasible solve (or a backend error)
+never raises: the damped solution clipped to the box is commanded, with ok = False and
+status FALLBACK (counted in `solver_failures`). Every command is clipped to the box at the end,
+so the bounds hold exactly (OSQP's tolerance leaves errors of order eps on active bounds).
+Recorded: status, alpha, iterations, backend_time_us, damping (lambda of the damped part).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,16 +48,24 @@ from ..errors import UnknownNameError
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .dls import damped_solve
+from .inverse import lu_solve
 from .registry import register
+from .weights import WeightedParams, weight_vector
 
 
 @dataclass(frozen=True)
-class QPParams:
+class QPParams(WeightedParams):
     damping: float = param(0.01, "m", "lambda, regularisation of |qdot|^2", positive=True)
     limit_gain: float = param(20.0, "1/s", "k, rate at which a joint may close on its position limit", positive=True)
     limit_margin: float = param(0.0, "rad", "kept clear of each position limit", minimum=0.0)
     backend: str = param("osqp", "-", "QP backend: osqp (persistent) or any installed qpsolvers solver")
     eps: float = param(1e-7, "-", "OSQP absolute and relative tolerance", positive=True)
+    max_iter: float = param(4000, "-", "OSQP iteration limit (a solve that hits it falls back)", positive=True)
+    mode: str = param("least-squares", "-", "least-squares: min |J qdot - v|; direction: max alpha, J qdot = alpha v",
+                      choices=("least-squares", "direction"))
+    alpha_min: float = param(0.02, "-", "direction mode: below this alpha, use the damped solution instead",
+                             minimum=0.0)
+    accel_limit: float = param(0.0, "rad/s^2", "a_max, |qdot - qdot_prev| <= a_max dt per step (0: off)", minimum=0.0)
 
 
 def available_backends() -> list[str]:
@@ -40,7 +74,20 @@ def available_backends() -> list[str]:
     return sorted(set(qpsolvers.available_solvers) | {"osqp"})
 
 
-@register("qp", QPParams, "QP inside joint position and velocity limits (OSQP by default)")
+def max_alpha(x: Array, l: Array, u: Array) -> float:
+    """Largest alpha in [0, 1] with l <= alpha x <= u, or -1 if there is none."""
+    lo, hi = 0.0, 1.0
+    for xi, li, ui in zip(x, l, u):
+        if xi > 0.0:
+            hi, lo = min(hi, ui / xi), max(lo, li / xi)
+        elif xi < 0.0:
+            hi, lo = min(hi, li / xi), max(lo, ui / xi)
+        elif li > 0.0 or ui < 0.0:
+            return -1.0
+    return hi if hi >= lo else -1.0
+
+
+@register("qp", QPParams, "QP inside joint position, velocity (and acceleration) limits; OSQP by default")
 class QP:
     def __init__(self, params: QPParams, context: Context) -> None:
         if params.backend not in available_backends():
@@ -48,16 +95,26 @@ class QP:
                                    "Install more with: pip install 'qpsolvers[open_source_solvers]'")
         self.p = params
         lim = context.limits
+        self.dt = context.dt
+        self.w = weight_vector(params)
         self.vmax = np.asarray(lim.velocity, float)
         self.lo = np.asarray(lim.lower, float) + params.limit_margin
         self.hi = np.asarray(lim.upper, float) - params.limit_margin
         self.lam2 = params.damping**2
-        self.result = SolverResult(damping=params.damping)
+        self.direction = params.mode == "direction"
+        self.da = params.accel_limit * context.dt
+        self.result = SolverResult()
+        self.result.set_damping(params.damping)
+        self.qdot_prev = np.zeros(6)
+        self.Jw = np.empty((6, 6))
+        self.vw = np.empty(6)
         self._A = np.empty((6, 6))
         self._P = np.empty((6, 6))
         self._g = np.empty(6)
         self._l = np.empty(6)
         self._u = np.empty(6)
+        self._t = np.empty(6)
+        self._x = np.empty(6)
         self._osqp = None
         if params.backend == "osqp":
             self._setup_osqp()
@@ -75,41 +132,74 @@ class QP:
         self._osqp = osqp.OSQP()
         self._osqp.setup(P0, np.zeros(6), sp.identity(6, format="csc"), -self.vmax, self.vmax,
                          verbose=False, warm_starting=True, polishing=True,
-                         eps_abs=self.p.eps, eps_rel=self.p.eps, max_iter=4000)
+                         eps_abs=self.p.eps, eps_rel=self.p.eps, max_iter=int(self.p.max_iter))
 
-    def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
-        r = self.result
-        l, u = self._l, self._u
+    def bounds(self, q: Array) -> tuple[Array, Array]:
+        """The box (l, u) (6,) each [rad/s] for joint positions q; views of internal arrays."""
+        l, u, t = self._l, self._u, self._t
         np.subtract(self.lo, q, out=l)
         l *= self.p.limit_gain
         np.clip(l, -self.vmax, self.vmax, out=l)
         np.subtract(self.hi, q, out=u)
         u *= self.p.limit_gain
         np.clip(u, -self.vmax, self.vmax, out=u)
+        if self.da > 0.0:
+            # l = max(l0, min(qp - da, u0)), u = min(u0, max(qp + da, l0)), in this order
+            np.subtract(self.qdot_prev, self.da, out=t)
+            np.minimum(t, u, out=t)
+            np.add(self.qdot_prev, self.da, out=self._x)
+            np.maximum(self._x, l, out=self._x)
+            np.minimum(u, self._x, out=u)
+            np.maximum(l, t, out=l)
+        return l, u
+
+    def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
+        r = self.result
+        r.ok, r.status, r.alpha, r.iterations, r.backend_time_us = True, Status.OK, 1.0, 0, 0.0
+        np.multiply(J, self.w[:, None], out=self.Jw)
+        np.multiply(v, self.w, out=self.vw)
+        l, u = self.bounds(q)
         x = r.qdot
-        damped_solve(J, v, self.p.damping, self._A, x)
-        r.iterations = 0
+        if self.direction:
+            alpha = max_alpha(self._x, l, u) if lu_solve(self.Jw, self.vw, 1e-12, self._x) else -1.0
+            r.alpha = max(alpha, 0.0)
+            if alpha >= self.p.alpha_min:
+                np.multiply(self._x, alpha, out=x)
+            else:
+                self._least_squares(r, l, u)
+                if r.ok:
+                    r.status = Status.DAMPED
+        else:
+            self._least_squares(r, l, u)
+        np.clip(x, l, u, out=x)
+        self.qdot_prev[:] = x
+        return r
+
+    def _least_squares(self, r: SolverResult, l: Array, u: Array) -> None:
+        x = r.qdot
+        damped_solve(self.Jw, self.vw, self.p.damping, self._A, x)
         if np.all(x >= l) and np.all(x <= u):
-            r.ok, r.status = True, Status.OK
-            return r
-        np.dot(J.T, J, out=self._P)
+            return
+        np.dot(self.Jw.T, self.Jw, out=self._P)
         self._P.flat[::7] += self.lam2
-        np.dot(J.T, v, out=self._g)
+        np.dot(self.Jw.T, self.vw, out=self._g)
         self._g *= -1.0
-        sol = self._solve_box()
-        if sol is None:
-            # Keep moving where the box allows: the damped solution, clipped.
+        t0 = time.perf_counter()
+        try:
+            sol = self._solve_box(l, u)
+        except Exception:  # a backend error is one failed step, never the end of the run
+            sol = None
+        r.backend_time_us = (time.perf_counter() - t0) * 1e6
+        if sol is None or not np.all(np.isfinite(sol)):
+            # Keep moving where the box allows: the damped solution, clipped (by the caller).
             r.ok, r.status = False, Status.FALLBACK
         else:
             x[:] = sol
-            r.ok, r.status = True, Status.OK
-        np.clip(x, l, u, out=x)
-        return r
 
-    def _solve_box(self) -> Array | None:
+    def _solve_box(self, l: Array, u: Array) -> Array | None:
         if self._osqp is not None:
             np.take(self._P.ravel(), self._rows * 6 + self._cols, out=self._Px)
-            self._osqp.update(Px=self._Px, q=self._g, l=self._l, u=self._u)
+            self._osqp.update(Px=self._Px, q=self._g, l=l, u=u)
             res = self._osqp.solve()
             self.result.iterations = int(res.info.iter)
             if res.info.status_val not in (1, 2):  # solved, solved inaccurate
@@ -117,4 +207,12 @@ class QP:
             return res.x
         import qpsolvers
 
-        return qpsolvers.solve_qp(self._P, self._g, lb=self._l, ub=self._u, solver=self.p.backend)
+        opts = _BACKEND_TOLERANCES.get(self.p.backend, lambda eps: {})(self.p.eps)
+        return qpsolvers.solve_qp(self._P, self._g, lb=l.copy(), ub=u.copy(), solver=self.p.backend, **opts)
+
+
+# The `eps` parameter, in each backend's own settings (the others are active-set or exact).
+_BACKEND_TOLERANCES = {
+    "proxqp": lambda eps: {"eps_abs": eps, "eps_rel": 0.0},
+    "clarabel": lambda eps: {"tol_feas": eps, "tol_gap_abs": eps, "tol_gap_rel": eps},
+}

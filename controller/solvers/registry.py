@@ -63,4 +63,4 @@ def params_dict(params: Any) -> dict[str, Any]:
 
 def _load_all() -> None:
     # Importing the modules runs their @register decorators.
-    from . import dls, inverse, qp  # noqa: F401
+    from . import adaptive, dls, filtered, inverse, qp, sdls  # noqa: F401

@@ -1,0 +1,64 @@
+"""The common frame of the closed-form solvers (inverse and the damped family):
+
+    weigh (J_w = W J, v_w = W v)  ->  [approach scaling of v_w]  ->  core solve  ->  [uniform scaling]
+
+A solver subclasses `ClosedForm` and implements `_core`, which writes qdot and the damping it
+applied into the result. The SVD of J_w is computed at most once per step and shared.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..rotations import Array
+from .base import Context, SolverResult, Status, param
+from .linalg import SVD
+from .safety import Safety, SafetyParams
+from .weights import WeightedParams, weight_vector
+
+
+@dataclass(frozen=True)
+class ClosedFormParams(WeightedParams, SafetyParams):
+    """Task-space weights and joint-speed safety options, shared by every closed-form solver."""
+
+
+@dataclass(frozen=True)
+class DampedParams(ClosedFormParams):
+    """The damped family's defaults: uniform speed scaling on. No damping law alone keeps the
+    commanded joint speed within the limit on boundary_reach without also costing tracking
+    accuracy on circle (the pose-error feedback makes v large at full stretch)."""
+
+    speed_scaling: str = param("uniform", "-", "uniform: scale qdot so the fastest joint is at its speed limit",
+                               choices=("off", "uniform"))
+
+
+class ClosedForm:
+    def __init__(self, params: ClosedFormParams, context: Context) -> None:
+        self.params = params
+        self.w = weight_vector(params)
+        self.safety = Safety(params, context, self.w)
+        self.svd = SVD()
+        self.result = SolverResult()
+        self.Jw = np.zeros((6, 6))
+        self.vw = np.zeros(6)
+
+    def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
+        r = self.result
+        r.ok, r.status, r.alpha, r.has_sigma = True, Status.OK, 1.0, False
+        self.svd.reset()
+        np.multiply(J, self.w[:, None], out=self.Jw)
+        np.multiply(v, self.w, out=self.vw)
+        if self.safety.approach:
+            self.safety.slow(J, self.vw, self.svd, r)
+        self._core(self.Jw, self.vw, r)
+        if self.svd.valid:
+            r.sigma[:] = self.svd.s
+            r.has_sigma = True
+        if self.safety.uniform and r.ok:
+            self.safety.cap(r)
+        return r
+
+    def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
+        raise NotImplementedError

@@ -1,0 +1,101 @@
+"""Joint-speed safety shared by the closed-form solvers: uniform scaling and approach scaling.
+
+Uniform scaling (`speed_scaling = "uniform"`): after the solve, if any |qdot_i| exceeds its
+limit, the whole qdot is divided by max_i |qdot_i| / limit_i, so the fastest joint runs at
+its limit and the direction of qdot (hence of the tool motion, J qdot) is kept. Status SCALED.
+
+Approach scaling (`approach = "on"`), before the solve, on the weighted twist v_w: with
+kappa the condition number of J_w,
+
+    s = 1 for kappa <= cond_slow,  (cond_stop - kappa)/(cond_stop - cond_slow) between,  0 above,
+
+and only the part of v_w that drives toward the singularity is multiplied by s.
+"Toward" is decided to first order from the kinematics, not from history: the gradient of
+log kappa over the joints is
+
+    g_j = u_1^T W dJ/dq_j v_1 / s_1 - u_6^T W dJ/dq_j v_6 / s_6
+
+(u_k, v_k the k-th output and input singular vectors, dJ/dq_j from `linalg.jacobian_derivative`),
+so the nominal command qdot = J_w^-1 v_w changes log kappa at the rate g . qdot = m . v_w with
+m = J_w^-T g = U diag(1/s) V^T g, the twist direction along which the condition number rises
+fastest. Near a singularity m lies along the weakest output direction u_6 (the 1/s_6 factor
+dominates). If m . v_w > 0 the command approaches the singularity and its component along
+m_hat = m/|m| is scaled: v_w <- v_w - (1 - s) (v_w . m_hat) m_hat, so kappa rises at s times
+the nominal rate and stops rising at cond_stop; every other component, and any command with
+m . v_w <= 0 (moving away or along), is passed at full speed, so the arm can always leave.
+Status SLOWED, `alpha` = s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..rotations import Array
+from .base import Context, SolverResult, Status, param
+from .linalg import SVD, jacobian_derivative
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    speed_scaling: str = param("off", "-", "uniform: scale qdot so the fastest joint is at its speed limit",
+                               choices=("off", "uniform"))
+    approach: str = param("off", "-", "on: slow the twist component that drives toward a singularity",
+                          choices=("off", "on"))
+    cond_slow: float = param(30.0, "-", "condition number of J_w where approach scaling starts", positive=True)
+    cond_stop: float = param(150.0, "-", "condition number of J_w where the approaching component stops", positive=True)
+
+
+class Safety:
+    """Applies the options of `SafetyParams`; `weights` is the diagonal of W (6,)."""
+
+    def __init__(self, p: SafetyParams, context: Context, weights: Array) -> None:
+        if p.approach == "on" and not p.cond_stop > p.cond_slow:
+            raise ScenarioError("must be above cond_slow", field="cond_stop", value=p.cond_stop, has_value=True,
+                                expected=f"a condition number > cond_slow = {p.cond_slow}")
+        self.uniform = p.speed_scaling == "uniform"
+        self.approach = p.approach == "on"
+        self.c_slow, self.c_stop = p.cond_slow, p.cond_stop
+        self.vmax = np.asarray(context.limits.velocity, float)
+        self.w = weights
+        self.m = np.zeros(6)
+        self._g = np.zeros(6)
+
+    def slow(self, J: Array, vw: Array, svd: SVD, r: SolverResult) -> None:
+        """Approach scaling of vw (6,) in place; J the unweighted Jacobian, svd that of W J."""
+        svd.compute(self.w[:, None] * J)
+        s = svd.s
+        kappa = s[0] / s[5] if s[5] > 0 else np.inf
+        if kappa <= self.c_slow:
+            return
+        scale = min(max((self.c_stop - kappa) / (self.c_stop - self.c_slow), 0.0), 1.0)
+        Hw = jacobian_derivative(J) * self.w[None, :, None]
+        u1, v1, u6, v6 = svd.U[:, 0], svd.Vt[0], svd.U[:, 5], svd.Vt[5]
+        s6 = max(s[5], 1e-12 * s[0])
+        g = self._g
+        g[:] = np.einsum("r,jrc,c->j", u1, Hw, v1) / s[0] - np.einsum("r,jrc,c->j", u6, Hw, v6) / s6
+        m = self.m
+        np.dot(svd.Vt, g, out=m)
+        m /= np.maximum(s, 1e-12 * s[0])
+        m[:] = svd.U @ m
+        norm = float(np.linalg.norm(m))
+        if norm == 0.0 or not np.isfinite(norm):
+            return
+        m /= norm
+        c = float(m @ vw)
+        if c > 0.0:
+            vw -= (1.0 - scale) * c * m
+            r.status = Status.SLOWED
+            r.alpha = scale
+
+    def cap(self, r: SolverResult) -> None:
+        """Uniform scaling of r.qdot to the joint speed limits."""
+        ratio = float(np.max(np.abs(r.qdot) / self.vmax))
+        if ratio > 1.0:
+            r.qdot /= ratio
+            np.clip(r.qdot, -self.vmax, self.vmax, out=r.qdot)  # rounding: the cap holds exactly
+            r.alpha /= ratio
+            if r.status == Status.OK or r.status == Status.SLOWED:
+                r.status = Status.SCALED
