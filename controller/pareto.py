@@ -16,6 +16,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+SPEED_TOLERANCE = 1e-9  # [-] relative: a solver that clips to the limit exactly is within it
+
 ERROR_METRICS = ("pos_error_rms_m", "pos_error_max_m", "rot_error_rms_rad", "rot_error_max_rad")
 
 RULE = ("recommended: among the settings that completed every scenario with no solver failure and kept the "
@@ -48,7 +50,7 @@ class Setting:
 
     @property
     def within_limit(self) -> bool:
-        return self.speed_ratio <= 1.0
+        return self.speed_ratio <= 1.0 + SPEED_TOLERANCE
 
     @property
     def qualifies(self) -> bool:

@@ -23,6 +23,7 @@ import io
 import itertools
 import multiprocessing as mp
 import os
+import queue
 import signal
 import sys
 import threading
@@ -50,7 +51,7 @@ METRIC_COLUMNS = (
     "qdot_peak_rad_s", "qdot_limit_ratio", "velocity_limit_rad_s", "qdot_measured_peak_rad_s",
     "qddot_peak_rad_s2", "sigma_min_min", "damping_max", "solver_failures", "position_limit_violation_rad",
 )
-TIMING_COLUMNS = ("controller_time_us_median", "wall_time_s")
+TIMING_COLUMNS = ("controller_time_us_median", "wall_time_s", "cpu_time_s")
 ANALYSIS_COLUMNS = ("pareto", "recommended")
 # Series a run returns when a recording is asked for: name -> unit.
 SERIES = {
@@ -175,12 +176,26 @@ def _check_runnable(scn: Scenario, solver: str, params: Any, arm: Any) -> None:
 
 # ---------------------------------------------------------------- one run (in a worker)
 
-_STOP: Any = None  # an Event shared with the parent; set when the sweep is interrupted
+_STOP: Any = None  # set when the sweep is interrupted: a threading.Event in-process, a shared flag in workers
 
 
-def _init_worker(event: Any) -> None:
+class _SharedFlag:
+    """A lock-free flag in shared memory: the workers read it every control step, so it must
+    cost nanoseconds (a multiprocessing.Event takes a lock on every read)."""
+
+    def __init__(self, ctx: Any) -> None:
+        self.value = ctx.RawValue("b", 0)
+
+    def set(self) -> None:
+        self.value.value = 1
+
+    def is_set(self) -> bool:
+        return bool(self.value.value)
+
+
+def _init_worker(flag: Any) -> None:
     global _STOP
-    _STOP = event
+    _STOP = flag
     # Ctrl-C reaches the whole process group; the parent decides, the workers just stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -216,13 +231,14 @@ def run_task(task: Task) -> dict[str, Any]:
     """Run one task; a small dict: index, interrupted, metrics, and (if asked) the series."""
     from . import sim
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         info, buf = sim.run(task.scenario, task.solver, task.params, stop_check=_stop_check)
     except RRCError as exc:  # validated in plan(), so this is rare: report it as a failed run
         return {"index": task.index, "interrupted": False, "error": f"{type(exc).__name__}: {exc}", "metrics": None, "series": None}
     row = measure(info, buf)
     row["wall_time_s"] = time.perf_counter() - t0
+    row["cpu_time_s"] = time.thread_time() - c0
     interrupted = not info.completed and info.stop_reason.endswith("sweep interrupted")
     series = None
     if task.series:
@@ -311,31 +327,85 @@ def _execute_inline(tasks: Sequence[Task], stop: threading.Event, on_result: Any
 
 
 def _execute_pool(tasks: Sequence[Task], jobs: int, stop: threading.Event, on_result: Any) -> list[dict[str, Any]]:
+    """`jobs` - 1 spawned worker processes, and this process as the last worker (in a thread),
+    so runs start at once instead of after the workers have imported numpy and MuJoCo. Each
+    worker process holds one task at a time; whoever is free takes the next, in task order."""
+    global _STOP
     ctx = mp.get_context("spawn")  # no fork: MuJoCo and BLAS threads do not survive it safely
-    event = ctx.Event()
-    out: list[dict[str, Any]] = []
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(event,)) as pool:
-        pending: dict[Future[Any], Task] = {pool.submit(run_task, t): t for t in tasks}
+    flag = _SharedFlag(ctx)
+    source = iter(tasks)
+    lock = threading.Lock()
+    inbox: queue.Queue[tuple[Task | None, Any, BaseException | None]] = queue.Queue()
+
+    def take() -> Task | None:
+        with lock:
+            return None if stop.is_set() else next(source, None)
+
+    def here() -> None:
         try:
-            while pending:
-                if stop.is_set():
-                    event.set()
-                    for f in pending:
-                        f.cancel()
-                done, _ = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-                for f in done:
-                    t = pending.pop(f)
-                    if f.cancelled():
-                        continue
-                    r = f.result()
-                    out.append(r)
-                    if on_result:
-                        on_result(t, r)
-        except BaseException:
-            event.set()
-            for f in pending:
-                f.cancel()
-            raise
+            while (t := take()) is not None:
+                inbox.put((t, run_task(t), None))
+        except BaseException as exc:  # handed to the main thread
+            inbox.put((None, None, exc))
+        inbox.put((None, None, None))
+
+    out: list[dict[str, Any]] = []
+
+    def collect(t: Task, r: dict[str, Any]) -> None:
+        out.append(r)
+        if on_result:
+            on_result(t, r)
+
+    old, _STOP = _STOP, stop
+    thread = threading.Thread(target=here, name="rrc-sweep-inline", daemon=True)
+    try:
+        with ProcessPoolExecutor(max_workers=jobs - 1, mp_context=ctx, initializer=_init_worker, initargs=(flag,)) as pool:
+            pending: dict[Future[Any], Task] = {}
+
+            def refill() -> None:
+                while len(pending) < jobs - 1 and (t := take()) is not None:
+                    pending[pool.submit(run_task, t)] = t
+
+            refill()
+            thread.start()
+            here_done = False
+            try:
+                while pending or not here_done:
+                    if stop.is_set():
+                        flag.set()
+                        for f in pending:
+                            f.cancel()
+                    if pending:
+                        done, _ = wait(pending, timeout=0.05, return_when=FIRST_COMPLETED)
+                    else:
+                        done = set()
+                        time.sleep(0.01)
+                    for f in done:
+                        t = pending.pop(f)
+                        if not f.cancelled():
+                            collect(t, f.result())
+                    while True:
+                        try:
+                            t_, r, exc = inbox.get_nowait()
+                        except queue.Empty:
+                            break
+                        if exc is not None:
+                            raise exc
+                        if t_ is None:
+                            here_done = True
+                        else:
+                            collect(t_, r)
+                    refill()
+            except BaseException:
+                stop.set()
+                flag.set()
+                for f in pending:
+                    f.cancel()
+                raise
+    finally:
+        if thread.is_alive():
+            thread.join()
+        _STOP = old
     return out
 
 
