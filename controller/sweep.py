@@ -79,13 +79,35 @@ class Grid:
 def parse_grid(text: str) -> Grid:
     key, sep, rest = text.partition("=")
     key = key.strip()
-    values = tuple(v.strip() for v in rest.split(","))
+    values = tuple(v.strip() for v in _split_top_level(rest))
     if not sep or not key or not rest.strip() or any(not v for v in values):
         raise ScenarioError("is malformed", field="--grid", value=text, has_value=True,
                             expected="PARAM=V1,V2,... e.g. damping=0.02,0.05,0.1")
     if len(set(values)) != len(values):
         raise ScenarioError("lists a value twice", field="--grid", value=text, has_value=True, expected="distinct values")
     return Grid(key, values)
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split on commas outside brackets and quotes, so array values such as
+    weights=[1,1,1,0.5,0.5,0.5],[1,1,1,1,1,1] are two values."""
+    parts, depth, quote, cur = [], 0, "", []
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append("".join(cur))
+            cur = []
+            continue
+        cur.append(ch)
+    parts.append("".join(cur))
+    return parts
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, str]:

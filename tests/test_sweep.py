@@ -228,6 +228,8 @@ def test_bad_input_exits_2(argv: list[str], needle: str, capsys: pytest.CaptureF
 
 def test_parse_grid() -> None:
     assert sweep.parse_grid(" damping = 0.1, 0.2 ") == sweep.Grid("damping", ("0.1", "0.2"))
+    # commas inside brackets belong to an array value (task-space weights, say)
+    assert sweep.parse_grid("weights=[1,1,1,0.5,0.5,0.5],[1,1,1,1,1,1]").values == ("[1,1,1,0.5,0.5,0.5]", "[1,1,1,1,1,1]")
     with pytest.raises(ScenarioError):
         sweep.parse_grid("damping=0.1,,0.2")
 
