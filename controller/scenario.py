@@ -364,8 +364,11 @@ def _solver_params(name: str, t: _Table) -> Any:
             t.used.add(f.name)
             continue
         meta = f.metadata
-        if meta.get("choices") is not None or isinstance(f.default, str):
-            values[f.name] = t.string(f.name, f.default, meta.get("choices"))
+        choices = meta.get("choices")
+        if callable(choices):  # names known only at run time, such as installed QP backends
+            choices = tuple(choices())
+        if choices is not None or isinstance(f.default, str):
+            values[f.name] = t.string(f.name, f.default, choices)
         elif isinstance(f.default, tuple):  # a fixed-length vector of numbers, e.g. task weights
             vec = t.vector(f.name, len(f.default))
             for i, x in enumerate(vec or ()):

@@ -108,7 +108,9 @@ def test_bad_scenario_exits_2_with_a_clear_message_and_no_output(tmp_path, case)
     (["run", "circle", "--out", "/nonexistent/dir/x.rrd"], ["--out", "does not exist"]),
     (["run", "circle", "--out", "/proc/x.rrd"], ["--out", "not writable"]),
     (["run", "circle", "--summary", "/etc/hostname/x.json"], ["--summary", "is not a folder"]),
-    (["run", "circle", "--solver", "qp", "--set", "controller.qp.backend=nosuch"], ["unknown QP backend 'nosuch'"]),
+    (["run", "circle", "--solver", "qp", "--set", "controller.qp.backend=nosuch"], ["controller.qp.backend", "'osqp'"]),
+    (["run", "circle", "--set", "controller.qp.backend=osqq"], ["controller.qp.backend", "did you mean 'osqp'"]),
+    (["run", "circle", "--solver", "sdls", "--damping", "0.1"], ["--damping", "has no damping parameter"]),
 ])
 def test_bad_command_line_exits_2(tmp_path, args, needles):
     p = rrc(*args, cwd=tmp_path)

@@ -7,6 +7,7 @@ returns it, so the hot loop allocates nothing.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any, Protocol
@@ -86,7 +87,7 @@ class Context:
 
 
 def param(default: Any, unit: str, doc: str, *, minimum: float | None = None, positive: bool = False,
-          choices: tuple[str, ...] | None = None) -> Any:
+          choices: tuple[str, ...] | Callable[[], tuple[str, ...]] | None = None) -> Any:
     """A solver parameter: its default, unit and meaning, and the range a scenario may give."""
     meta = {"unit": unit, "doc": doc, "minimum": minimum, "positive": positive, "choices": choices}
     return field(default=default, metadata=meta)

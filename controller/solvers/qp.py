@@ -58,7 +58,8 @@ class QPParams(WeightedParams):
     damping: float = param(0.01, "m", "lambda, regularisation of |qdot|^2", positive=True)
     limit_gain: float = param(20.0, "1/s", "k, rate at which a joint may close on its position limit", positive=True)
     limit_margin: float = param(0.0, "rad", "kept clear of each position limit", minimum=0.0)
-    backend: str = param("osqp", "-", "QP backend: osqp (persistent) or any installed qpsolvers solver")
+    backend: str = param("osqp", "-", "QP backend: osqp (persistent) or any installed qpsolvers solver",
+                         choices=lambda: tuple(available_backends()))
     eps: float = param(1e-7, "-", "OSQP absolute and relative tolerance", positive=True)
     max_iter: float = param(4000, "-", "OSQP iteration limit (a solve that hits it falls back)", positive=True)
     mode: str = param("least-squares", "-", "least-squares: min |J qdot - v|; direction: max alpha, J qdot = alpha v",
