@@ -18,7 +18,8 @@ EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
 
 # Which parameter `--damping` sets, per solver.
-DAMPING_PARAM = {"dls": "damping", "qp": "damping"}
+DAMPING_PARAM = {"dls": "damping", "qp": "damping", "dls-manipulability": "lambda_max", "dls-sigma": "lambda_max",
+                 "filtered": "lambda_max"}
 
 
 def _parser() -> argparse.ArgumentParser:
