@@ -45,6 +45,7 @@ ELLIPSOID_SCALE = 0.2  # [m] of half-axis per unit singular value of J[:3] [m/s 
 WEAKEST_ARROW_LENGTH = 0.15  # [m], fixed: the direction matters, its size is the ellipsoid's
 TWIST_LINEAR_SCALE = 0.5  # [m] of arrow per [m/s] (the distance covered in 0.5 s)
 TWIST_ANGULAR_SCALE = 0.1  # [m] of arrow per [rad/s]
+TWIST_COLORS = [(214, 39, 40), (117, 107, 177)]  # linear, angular
 # A joint counts as at a position limit within this distance [rad], at a speed limit when
 # |qdot_cmd| is within this fraction of it.
 POSITION_LIMIT_TOL = 0.01
@@ -54,7 +55,8 @@ VELOCITY_LIMIT_TOL = 1e-3
 @dataclass(frozen=True)
 class Series:
     """One time-series entity: `values(buf, info, extra)` (n, k) float64 columns named `names`;
-    `readback` lists, per column, the (buffer field, column index or None) it restores."""
+    `readback` lists, per column, the (buffer field, column index or None) it restores.
+    A `constant` series (limit lines) is recorded at the first and last step only."""
 
     entity: str
     names: list[str]
@@ -62,6 +64,7 @@ class Series:
     values: Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]
     readback: tuple[tuple[str, int | None] | None, ...] = ()
     step_lines: bool = False
+    constant: bool = False
 
 
 def _col(field: str, idx: int | None = None) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
@@ -85,25 +88,17 @@ def _lighter(c: tuple[int, int, int], f: float = 0.5) -> tuple[int, int, int]:
     return tuple(int(round(x + (255 - x) * f)) for x in c)  # type: ignore[return-value]
 
 
-def _joint_series(j: int) -> list[Series]:
-    name, color = JOINT_LABELS[j], JOINT_COLORS[j]
+def _joint_position_limits(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+    return np.tile(np.concatenate([info.joint_lower, info.joint_upper]), (buf.n, 1))
 
-    def pos(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
-        n = buf.n
-        return np.column_stack([buf.q[:n, j], np.full(n, info.joint_lower[j]), np.full(n, info.joint_upper[j])])
 
-    def vel(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
-        n = buf.n
-        v = info.velocity_limit[j]
-        return np.column_stack([buf.qdot_cmd[:n, j], buf.qd[:n, j], np.full(n, v), np.full(n, -v)])
+def _joint_velocity_limits(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+    v = np.asarray(info.velocity_limit, float)
+    return np.tile(np.concatenate([v, -v]), (buf.n, 1))
 
-    return [
-        Series(f"joints/{name}/position", [f"{name} [rad]", f"{name} lower limit [rad]", f"{name} upper limit [rad]"],
-               [color, LIMIT_COLOR, LIMIT_COLOR], pos, (("q", j), None, None)),
-        Series(f"joints/{name}/velocity",
-               [f"{name} commanded [rad/s]", f"{name} measured [rad/s]", f"{name} +limit [rad/s]", f"{name} -limit [rad/s]"],
-               [color, _lighter(color), LIMIT_COLOR, LIMIT_COLOR], vel, (("qdot_cmd", j), ("qd", j), None, None)),
-    ]
+
+def _joint_velocities(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+    return np.concatenate([buf.qdot_cmd[: buf.n], buf.qd[: buf.n]], axis=1)
 
 
 def _extra(name: str) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
@@ -121,14 +116,21 @@ SERIES: list[Series] = [
            [(8, 81, 156), (66, 146, 198), (214, 39, 40)], _extra("sv")),
     Series("singularity/factors", ["elbow sin(theta3) [-]", "wrist sin(theta5) [-]", "shoulder [m]"],
            [KIND_COLORS[k] for k in KINDS], _col("factors"), tuple(("factors", i) for i in range(3))),
-    *[s for j in range(6) for s in _joint_series(j)],
+    Series("joints/position", [f"{j} [rad]" for j in JOINT_LABELS], JOINT_COLORS, _col("q"), tuple(("q", j) for j in range(6))),
+    Series("joints/position_limits", [f"{j} {b} limit [rad]" for b in ("lower", "upper") for j in JOINT_LABELS],
+           [_lighter(c, 0.55) for _ in range(2) for c in JOINT_COLORS], _joint_position_limits, constant=True),
+    Series("joints/velocity", [f"{j} {w} [rad/s]" for w in ("commanded", "measured") for j in JOINT_LABELS],
+           JOINT_COLORS + [_lighter(c, 0.45) for c in JOINT_COLORS], _joint_velocities,
+           tuple(("qdot_cmd", j) for j in range(6)) + tuple(("qd", j) for j in range(6))),
+    Series("joints/velocity_limits", [f"{j} {b} limit [rad/s]" for b in ("+", "-") for j in JOINT_LABELS],
+           [_lighter(c, 0.55) for _ in range(2) for c in JOINT_COLORS], _joint_velocity_limits, constant=True),
     Series("tracking/position_error", ["position error [m]"], [TOOL_COLOR], _col("pos_error"), (("pos_error", None),)),
     Series("tracking/orientation_error", ["orientation error [rad]"], [(117, 107, 177)], _col("rot_error"), (("rot_error", None),)),
     Series("solver/damping", ["damping lambda [-]"], [(230, 85, 13)], _col("damping"), (("damping", None),)),
     Series("solver/alpha", ["alpha [-]"], [(49, 163, 84)], _col("alpha"), (("alpha", None),)),
-    Series("solver/status", ["status [code]"], [(117, 107, 177)], _col("status"), (("status", None),), step_lines=True),
-    Series("solver/ok", ["ok [0/1]"], [(49, 163, 84)], _col("ok"), (("ok", None),), step_lines=True),
-    Series("solver/iterations", ["iterations [-]"], [(140, 86, 75)], _col("iterations"), (("iterations", None),), step_lines=True),
+    Series("solver/status", ["status [code]", "ok [0/1]", "iterations [-]"], [(117, 107, 177), (49, 163, 84), (140, 86, 75)],
+           lambda buf, info, extra: np.column_stack([buf.status[: buf.n], buf.ok[: buf.n], buf.iterations[: buf.n]]),
+           (("status", None), ("ok", None), ("iterations", None)), step_lines=True),
     Series("solver/time_us", ["controller time [us]"], [(99, 99, 99)], _col("solve_time_us"), (("solve_time_us", None),)),
     Series("solver/active_limits", ["active limits [count]", "at position limit [count]", "at speed limit [count]"],
            [(214, 39, 40), (230, 85, 13), (117, 107, 177)], _extra("active"), step_lines=True),
@@ -150,35 +152,79 @@ def active_limits(buf: RunBuffers, info: RunInfo) -> Array:
 
 def translational_svd(J: Array) -> tuple[Array, Array]:
     """For J (n, 6, 6): singular values (n, 3) of J[:, :3] (descending, [m/rad]) and U (n, 3, 3)
-    with det U = +1 (columns: the principal directions in the world frame), from the
-    eigendecomposition of J[:3] J[:3]^T (about 5x faster than the SVD, same to ~1e-15 m/rad
-    except where sigma ~ 0, where only the direction is used)."""
+    with det U = +1 (columns: the principal directions in the world frame).
+
+    Closed form on A = J[:3] J[:3]^T: eigenvalues by the trigonometric method (absolute error
+    ~ eps * |A|, also near repeated eigenvalues), the largest and smallest eigenvectors as
+    cross products of rows of A - lambda I, the middle one as their cross product. Rows where
+    that is ill-conditioned (two nearly equal eigenvalues) fall back to numpy's eigh."""
     Jv = J[:, :3, :]
-    w, U = np.linalg.eigh(Jv @ Jv.transpose(0, 2, 1))
-    s = np.sqrt(np.maximum(w[:, ::-1], 0.0))
-    U = np.ascontiguousarray(U[:, :, ::-1])
-    flip = np.linalg.det(U) < 0
-    U[flip, :, 2] *= -1.0
-    return s, U
+    A = Jv @ Jv.transpose(0, 2, 1)
+    n = len(A)
+    a00, a11, a22 = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
+    a01, a02, a12 = A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]
+    q = (a00 + a11 + a22) / 3.0
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    p = np.sqrt(((a00 - q) ** 2 + (a11 - q) ** 2 + (a22 - q) ** 2 + 2.0 * p1) / 6.0)
+    ps = np.where(p > 0, p, 1.0)
+    b00, b11, b22 = (a00 - q) / ps, (a11 - q) / ps, (a22 - q) / ps
+    b01, b02, b12 = a01 / ps, a02 / ps, a12 / ps
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
+    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
+    l1 = q + 2.0 * p * np.cos(phi)
+    l3 = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    lam = np.stack([l1, 3.0 * q - l1 - l3, l3], axis=1)
+
+    def vector(lv: Array) -> tuple[Array, Array]:
+        M = A - lv[:, None, None] * np.eye(3)
+        c = np.stack([np.cross(M[:, 0], M[:, 1]), np.cross(M[:, 0], M[:, 2]), np.cross(M[:, 1], M[:, 2])], axis=1)
+        norms = np.einsum("nki,nki->nk", c, c)
+        k = np.argmax(norms, axis=1)
+        best = c[np.arange(n), k]
+        nb = np.sqrt(norms[np.arange(n), k])
+        return best / np.where(nb > 0, nb, 1.0)[:, None], nb
+
+    v1, n1 = vector(l1)
+    v3, n3 = vector(l3)
+    v2 = np.cross(v3, v1)
+    U = np.stack([v1, v2, v3], axis=2)
+    gap = (l1 - l3) ** 2
+    bad = (n1 <= 1e-6 * gap) | (n3 <= 1e-6 * gap) | (gap <= 1e-24 * np.maximum(l1 * l1, 1e-300))
+    if bad.any():
+        w, Ub = np.linalg.eigh(A[bad])
+        Ub = np.ascontiguousarray(Ub[:, :, ::-1])
+        Ub[np.linalg.det(Ub) < 0, :, 2] *= -1.0
+        U[bad], lam[bad] = Ub, w[:, ::-1]
+    return np.sqrt(np.maximum(lam, 0.0)), U
 
 
 def quat_xyzw(R: Array) -> Array:
-    """Rotation matrices (n, 3, 3) -> unit quaternions (n, 4) [x, y, z, w], vectorised
-    (Shepperd: each row divides by the largest of 4w^2, 4x^2, 4y^2, 4z^2)."""
-    r = R
-    tr = r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
-    d = np.stack([1.0 + tr, 1.0 + r[:, 0, 0] - r[:, 1, 1] - r[:, 2, 2],
-                  1.0 - r[:, 0, 0] + r[:, 1, 1] - r[:, 2, 2], 1.0 - r[:, 0, 0] - r[:, 1, 1] + r[:, 2, 2]], axis=1)
-    a, b = r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0]
-    c, e = r[:, 1, 0] - r[:, 0, 1], r[:, 0, 1] + r[:, 1, 0]
-    f, h = r[:, 0, 2] + r[:, 2, 0], r[:, 1, 2] + r[:, 2, 1]
-    # Rows: candidate k's (w, x, y, z) times 4 q_k; pick the best-conditioned k per row.
-    cand = np.stack([np.stack([d[:, 0], a, b, c], 1), np.stack([a, d[:, 1], e, f], 1),
-                     np.stack([b, e, d[:, 2], h], 1), np.stack([c, f, h, d[:, 3]], 1)], axis=1)
-    k = np.argmax(d, axis=1)
-    q = cand[np.arange(len(r)), k]
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return q[:, [1, 2, 3, 0]]
+    """Rotation matrices (n, 3, 3) -> unit quaternions (n, 4) [x, y, z, w], vectorised.
+    Rows with w >= 0.25 use w = sqrt(1 + tr) / 2, (x, y, z) = antisymmetric part / 4w; the
+    rest (rotations near 180 degrees) divide by the largest of x, y, z instead (Shepperd)."""
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    a = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    q = np.empty((len(R), 4))
+    w = 0.5 * np.sqrt(np.maximum(1.0 + tr, 0.0))
+    good = w >= 0.25
+    q[good, 3] = w[good]
+    q[good, :3] = a[good] / (4.0 * w[good, None])
+    idx = np.flatnonzero(~good)
+    if len(idx):
+        r = R[idx]
+        m = len(idx)
+        k = np.argmax(np.stack([r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]], axis=1), axis=1)
+        j, l = (k + 1) % 3, (k + 2) % 3
+        rows = np.arange(m)
+        s = 2.0 * np.sqrt(np.maximum(1.0 + r[rows, k, k] - r[rows, j, j] - r[rows, l, l], 0.0))
+        sub = np.empty((m, 4))
+        sub[rows, k] = 0.25 * s
+        sub[rows, j] = (r[rows, j, k] + r[rows, k, j]) / s
+        sub[rows, l] = (r[rows, l, k] + r[rows, k, l]) / s
+        sub[:, 3] = a[idx, k] / s
+        q[idx] = sub
+    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    return q
 
 
 def _continuous_sign(u: Array) -> Array:
@@ -211,8 +257,14 @@ def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, A
         extra: dict[str, Array] = {"active": active_limits(buf, info)}
         sv, U = translational_svd(buf.J[:n]) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
         extra["sv"] = sv
+        ends = np.unique([0, max(n - 1, 0)])
+        end_times = time_columns(ends, info.control_rate_hz)
         for s in SERIES:
-            send_series(rec, s.entity, times, s.values(buf, info, extra), s.names, s.colors, s.step_lines)
+            values = s.values(buf, info, extra)
+            if s.constant:
+                send_series(rec, s.entity, end_times, values[ends] if n else values, s.names, s.colors)
+            else:
+                send_series(rec, s.entity, times, values, s.names, s.colors, s.step_lines)
         _world(rec, buf, times, sv, U)
         _events(rec, info, buf)
         rec.flush()
@@ -299,15 +351,19 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
         b = m.body(name).id
         for g in np.flatnonzero(m.geom_bodyid == b):
             geom(rec, f"{base}/{m.geom(int(g)).name or f'geom_{g}'}", m, int(g))
-        if n:
-            rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(
-                translation=buf.body_p[:n, i], quaternion=buf.body_quat[:n, i][:, [1, 2, 3, 0]]))
+        if not n:
+            continue
+        bp, bq = buf.body_p[:n, i], buf.body_quat[:n, i][:, [1, 2, 3, 0]]
+        if np.array_equal(bp.min(axis=0), bp.max(axis=0)) and np.array_equal(bq.min(axis=0), bq.max(axis=0)):
+            rec.log(base, rr.Transform3D(translation=bp[0], quaternion=bq[0]), static=True)  # a body that never moves
+        else:
+            rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(translation=bp, quaternion=bq))
     rec.log("world/tool", rr.TransformAxes3D(0.1), static=True)
     rec.log("world/target_path", rr.LineStrips3D([buf.target_p[:n]], colors=packed([TARGET_COLOR]), radii=0.002), static=True)
     rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=packed([TOOL_COLOR]), radii=0.002), static=True)
     rec.log("world/target", rr.Points3D.from_fields(colors=packed([TARGET_COLOR]), radii=[0.008]), static=True)
-    rec.log("world/twist/linear", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.004]), static=True)
-    rec.log("world/twist/angular", rr.Arrows3D.from_fields(colors=packed([(117, 107, 177)]), radii=[0.004]), static=True)
+    rec.log("world/twist", rr.Arrows3D.from_fields(colors=packed(TWIST_COLORS), radii=[0.004, 0.004],
+                                                  labels=["v", "w"], show_labels=False), static=True)
     rec.log("world/manipulability/ellipsoid",
             rr.Ellipsoids3D.from_fields(colors=packed([(49, 130, 189, 90)]), fill_mode="solid"), static=True)
     rec.log("world/manipulability/weakest", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.005]), static=True)
@@ -317,10 +373,10 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
     rec.send_columns("world/tool", indexes=times, columns=rr.Transform3D.columns(
         translation=p, quaternion=buf.tool_quat[:n][:, [1, 2, 3, 0]]))
     rec.send_columns("world/target", indexes=times, columns=rr.Points3D.columns(positions=buf.target_p[:n]))
-    rec.send_columns("world/twist/linear", indexes=times, columns=rr.Arrows3D.columns(
-        origins=p, vectors=buf.twist_cmd[:n, :3] * TWIST_LINEAR_SCALE))
-    rec.send_columns("world/twist/angular", indexes=times, columns=rr.Arrows3D.columns(
-        origins=p, vectors=buf.twist_cmd[:n, 3:] * TWIST_ANGULAR_SCALE))
+    # Two arrows per step: [linear, angular], interleaved rows.
+    vec = np.stack([buf.twist_cmd[:n, :3] * TWIST_LINEAR_SCALE, buf.twist_cmd[:n, 3:] * TWIST_ANGULAR_SCALE], axis=1)
+    rec.send_columns("world/twist", indexes=times, columns=rr.Arrows3D.columns(
+        origins=np.repeat(p, 2, axis=0), vectors=vec.reshape(-1, 3)).partition(np.full(n, 2)))
     quat = quat_xyzw(U)
     rec.send_columns("world/manipulability/ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
         centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat))
@@ -394,8 +450,6 @@ def blueprint(prefixes: list[str] | None = None) -> Any:
     def ts(name: str, *entities: str) -> Any:
         return rrb.TimeSeriesView(name=name, contents=[f"/{p}{e}" for p in pre for e in entities])
 
-    joints_pos = rrb.Grid(*[ts(f"{j} position", f"joints/{j}/position") for j in JOINT_LABELS], grid_columns=2, name="Positions")
-    joints_vel = rrb.Grid(*[ts(f"{j} velocity", f"joints/{j}/velocity") for j in JOINT_LABELS], grid_columns=2, name="Velocities")
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(name="3D", origin="/world",
@@ -405,11 +459,12 @@ def blueprint(prefixes: list[str] | None = None) -> Any:
                 rrb.Vertical(ts("Singular values", "manipulability/sigma"), ts("Yoshikawa", "manipulability/yoshikawa"),
                              ts("Condition number", "manipulability/condition"),
                              ts("Singularity factors", "singularity/factors"), name="Manipulability"),
-                rrb.Tabs(joints_pos, joints_vel, name="Joints"),
+                rrb.Vertical(ts("Joint positions", "joints/position", "joints/position_limits"),
+                             ts("Joint velocities", "joints/velocity", "joints/velocity_limits"), name="Joints"),
                 rrb.Vertical(ts("Position error", "tracking/position_error"),
                              ts("Orientation error", "tracking/orientation_error"), name="Tracking"),
                 rrb.Vertical(ts("Damping", "solver/damping"), ts("Alpha", "solver/alpha"),
-                             ts("Status and iterations", "solver/status", "solver/iterations"),
+                             ts("Status, ok and iterations", "solver/status"),
                              ts("Active limits", "solver/active_limits"), ts("Controller time", "solver/time_us"),
                              rrb.TextLogView(name="Events", contents=[f"/{p}events" for p in pre]), name="Solver"),
             ),

@@ -90,11 +90,12 @@ def test_entity_paths(runs):
     for b, name in zip(range(1, m.nbody), buf.body_names):
         expected |= {f"world/robot/{name}/{m.geom(int(g)).name}" for g in np.flatnonzero(m.geom_bodyid == b)}
     expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
-                 "world/tool_path", "world/twist/linear", "world/twist/angular", "world/manipulability/ellipsoid",
+                 "world/tool_path", "world/twist", "world/manipulability/ellipsoid",
                  "world/manipulability/weakest", "__properties/run", "__properties/end"}
     missing = expected - set(ch)
     assert not missing, missing
-    assert len([s for s in recording.SERIES if s.entity.startswith("joints/")]) == 12
+    assert {s.entity for s in recording.SERIES if s.entity.startswith("joints/")} == {
+        "joints/position", "joints/position_limits", "joints/velocity", "joints/velocity_limits"}
     # Every geom of the model, as its primitive type: the arm has 20, 18 cylinders and 2 capsules.
     kinds = {}
     for ep, parts in ch.items():
@@ -113,10 +114,11 @@ def test_series_lengths_equal_step_count(runs):
         assert summ["steps"] == n
         for s in recording.SERIES:
             steps, vals = _temporal(ch, s.entity, "Scalars:scalars")
-            assert np.array_equal(steps, np.arange(n)), s.entity
+            # Limit lines are constant: drawn from the first to the last step.
+            assert np.array_equal(steps, [0, n - 1] if s.constant else np.arange(n)), s.entity
             assert all(len(v) == len(s.names) for v in vals), s.entity
         for ep, col in [("world/tool", "Transform3D:translation"), ("world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes"),
-                        ("world/twist/linear", "Arrows3D:vectors"), ("world/robot/wrist_3_link", "Transform3D:quaternion")]:
+                        ("world/twist", "Arrows3D:vectors"), ("world/robot/wrist_3_link", "Transform3D:quaternion")]:
             steps, _ = _temporal(ch, ep, col)
             assert np.array_equal(steps, np.arange(n)), ep
 
@@ -135,12 +137,10 @@ def test_recorded_numbers_equal_buffers(runs):
             ref = getattr(buf, field)[:n]
             ref = ref if idx is None else ref[:, idx]
             assert np.array_equal(vals[:, j], ref.astype(np.float64)), (s.entity, j)
-    for j, name in enumerate(recording.JOINT_LABELS):
-        _, pos = _temporal(ch, f"joints/{name}/position", "Scalars:scalars")
-        _, vel = _temporal(ch, f"joints/{name}/velocity", "Scalars:scalars")
-        pos, vel = np.asarray(pos), np.asarray(vel)
-        assert np.all(pos[:, 1] == info.joint_lower[j]) and np.all(pos[:, 2] == info.joint_upper[j])
-        assert np.all(vel[:, 2] == info.velocity_limit[j]) and np.all(vel[:, 3] == -info.velocity_limit[j])
+    _, lim = _temporal(ch, "joints/position_limits", "Scalars:scalars")
+    assert lim == [info.joint_lower + info.joint_upper] * 2
+    _, lim = _temporal(ch, "joints/velocity_limits", "Scalars:scalars")
+    assert lim == [info.velocity_limit + [-v for v in info.velocity_limit]] * 2
     # Translational singular values against numpy's SVD of J[:3] (an independent reference).
     sv_ref = np.linalg.svd(buf.J[:n, :3, :], compute_uv=False)
     _, sv = _temporal(ch, "manipulability/translational_sigma", "Scalars:scalars")
@@ -166,8 +166,10 @@ def test_recorded_3d_matches_run(runs):
     _, q = _temporal(ch, "world/robot/forearm_link", "Transform3D:quaternion")
     i = buf.body_names.index("forearm_link")
     np.testing.assert_allclose(np.asarray(q).reshape(n, 4), buf.body_quat[:n, i][:, [1, 2, 3, 0]], atol=1e-6)
-    _, v = _temporal(ch, "world/twist/linear", "Arrows3D:vectors")
-    np.testing.assert_allclose(np.asarray(v).reshape(n, 3), buf.twist_cmd[:n, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
+    _, v = _temporal(ch, "world/twist", "Arrows3D:vectors")
+    v = np.asarray(v).reshape(n, 2, 3)
+    np.testing.assert_allclose(v[:, 0], buf.twist_cmd[:n, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
+    np.testing.assert_allclose(v[:, 1], buf.twist_cmd[:n, 3:] * recording.TWIST_ANGULAR_SCALE, atol=1e-6)
     # Ellipsoid: half-sizes are the scaled singular values; its rotation maps axis i to the
     # i-th left singular vector (up to sign).
     U, s, _ = np.linalg.svd(buf.J[:n, :3, :])
@@ -202,8 +204,8 @@ def test_blueprint_stored(runs):
                 queries += [q for row in rb.column("ViewContents:query").to_pylist() for q in row]
             if "TimePanelBlueprint:timeline" in cols:
                 timeline = rb.column("TimePanelBlueprint:timeline").to_pylist()[0]
-        assert "3D" in names and "3D" in classes and "TextLog" in classes and classes.count("TimeSeries") >= 20
-        assert {"Singular values", "Yoshikawa", "Position error", "Damping", "Active limits", "wrist_2 position"} <= set(names)
+        assert "3D" in names and "3D" in classes and "TextLog" in classes and classes.count("TimeSeries") >= 12
+        assert {"Singular values", "Yoshikawa", "Position error", "Damping", "Active limits", "Joint positions", "Joint velocities"} <= set(names)
         assert _one(timeline) == "sim_time"
         if path == runs["compare"][0]:
             for lab in runs["compare"][1]:
