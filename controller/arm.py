@@ -27,7 +27,7 @@ class Arm:
     The model's first six qpos/qvel entries are the arm's joints in JOINT_NAMES order and its
     actuators are velocity servos (ctrl in [rad/s]) named like the joints. `J` (6, 6) is the
     world-frame geometric Jacobian of `tool0`, rows [linear; angular]; `p` (3,) and `R` (3, 3)
-    (tool to world) are views into MjData, valid after `sense()`.
+    (tool to world; `R_flat` the same as (9,)) are views into MjData, valid after `sense()`.
     """
 
     def __init__(self, scene: Path | None = None) -> None:
@@ -48,11 +48,13 @@ class Arm:
         self.body_names = [m.body(int(i)).name for i in self.body_ids]
         self.dt = float(m.opt.timestep)
         self.J = np.zeros((6, m.nv))
+        self._Jp, self._Jr = self.J[:3], self.J[3:]  # views made once: slicing per step costs
         self.q = self.data.qpos[:6]
         self.qd = self.data.qvel[:6]
         self.ctrl = self.data.ctrl[:6]
         self.p = self.data.site_xpos[self.site]
         self.R = self.data.site_xmat[self.site].reshape(3, 3)
+        self.R_flat = self.data.site_xmat[self.site]  # (9,) row-major, the form mju_* take
 
     def reset(self, q: Array) -> None:
         """Place the arm at rest at q (6,) [rad] and compute its kinematics."""
@@ -69,11 +71,11 @@ class Arm:
         once per step.
         """
         mujoco.mj_step1(self.model, self.data)
-        mujoco.mj_jacSite(self.model, self.data, self.J[:3], self.J[3:], self.site)
+        mujoco.mj_jacSite(self.model, self.data, self._Jp, self._Jr, self.site)
 
     def act(self, qdot: Array, substeps: int) -> None:
         """Command joint speeds qdot (6,) [rad/s] and advance `substeps` physics steps."""
-        self.ctrl[:] = qdot
+        np.copyto(self.ctrl, qdot)
         mujoco.mj_step2(self.model, self.data)
         for _ in range(substeps - 1):
             mujoco.mj_step(self.model, self.data)

@@ -3,11 +3,14 @@
 Everything that can be done once is done before the loop: the targets of every step are
 sampled from the trajectory in one vectorised call, the solver is built and warmed, and the
 buffers are allocated. Each step then reads the state, forms the twist, solves, commands and
-steps the physics, and writes one row.
+steps the physics, and writes one row; what can wait (the error norms) is computed after the
+loop in one vectorised pass. The step allocates nothing and makes no view: every array it
+touches is bound to a local name before the loop (see benchmarks/bench_step.py for its cost).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -92,44 +95,54 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
         control_rate_hz=ctl.control_rate_hz, joint_lower=limits.lower.tolist(),
         joint_upper=limits.upper.tolist(), velocity_limit=limits.velocity.tolist(),
     )
-    data = arm.data
-    body_ids = arm.body_ids
-    J = arm.J
+    # The loop body touches only these names: arrays and views made once, here (a view of
+    # MjData stays valid: MuJoCo never moves its arrays), so that a step allocates nothing.
+    q, qd, p, R, J = arm.q, arm.qd, arm.p, arm.R_flat, arm.J
+    bodies = slice(int(arm.body_ids[0]), int(arm.body_ids[-1]) + 1)  # consecutive ids: a view, not a copy
+    body_xpos, body_xquat = arm.data.xpos[bodies], arm.data.xquat[bodies]
+    target_p = target.p
+    error = np.zeros((steps, 6))  # the law's e per step; the error norms are taken after the loop
+    zero6 = np.zeros(6)  # x . 0 is 0 when every x_i is finite and NaN otherwise: one call
+    b_q, b_qd, b_qdot, b_tool_p, b_tool_quat, b_twist = buf.q, buf.qd, buf.qdot_cmd, buf.tool_p, buf.tool_quat, buf.twist_cmd
+    b_J, b_ok, b_status, b_damping, b_alpha, b_iter = buf.J, buf.ok, buf.status, buf.damping, buf.alpha, buf.iterations
+    b_time, b_body_p, b_body_quat = buf.solve_time_us, buf.body_p, buf.body_quat
+    tool_quat, e = law.quat, law.e
+    solve, twist, sense, act = solver_obj.solve, law.twist, arm.sense, arm.act
     clock = time.perf_counter
+    n = 0
     try:
         for k in range(steps):
-            arm.sense()
+            sense()
             t0 = clock()
-            v = law.twist(arm.p, arm.R, target.p[k], target_quat[k], target_twist[k])
+            v = twist(p, R, target_p[k], target_quat[k], target_twist[k])
             try:
-                res = solver_obj.solve(J, v, arm.q)
+                res = solve(J, v, q)
             except Exception as exc:  # any solver bug becomes a clean stop
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} raised {type(exc).__name__}: {exc}") from exc
             qdot = res.qdot
             elapsed = clock() - t0
-            if not np.isfinite(qdot).all():
+            if not math.isfinite(qdot.dot(zero6)):
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} returned a non-finite command")
             # One row of the buffers.
-            buf.q[k] = arm.q
-            buf.qd[k] = arm.qd
-            buf.qdot_cmd[k] = qdot
-            buf.tool_p[k] = arm.p
-            buf.tool_quat[k] = law.quat
-            buf.twist_cmd[k] = v
-            buf.pos_error[k] = np.sqrt(law.e[0] ** 2 + law.e[1] ** 2 + law.e[2] ** 2)
-            buf.rot_error[k] = np.sqrt(law.e[3] ** 2 + law.e[4] ** 2 + law.e[5] ** 2)
-            buf.J[k] = J
-            buf.ok[k] = res.ok
-            buf.status[k] = res.status
-            buf.damping[k] = res.damping
-            buf.alpha[k] = res.alpha
-            buf.iterations[k] = res.iterations
-            buf.solve_time_us[k] = elapsed * 1e6
-            buf.body_p[k] = data.xpos[body_ids]
-            buf.body_quat[k] = data.xquat[body_ids]
-            buf.n = k + 1
-            arm.act(qdot, substeps)
-            if not np.isfinite(data.qpos[:6]).all() or not np.isfinite(data.qvel[:6]).all():
+            b_q[k] = q
+            b_qd[k] = qd
+            b_qdot[k] = qdot
+            b_tool_p[k] = p
+            b_tool_quat[k] = tool_quat
+            b_twist[k] = v
+            error[k] = e
+            b_J[k] = J
+            b_ok[k] = res.ok
+            b_status[k] = res.status
+            b_damping[k] = res.damping
+            b_alpha[k] = res.alpha
+            b_iter[k] = res.iterations
+            b_time[k] = elapsed
+            b_body_p[k] = body_xpos
+            b_body_quat[k] = body_xquat
+            n = k + 1
+            act(qdot, substeps)
+            if not (math.isfinite(q.dot(zero6)) and math.isfinite(qd.dot(zero6))):
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): the simulation diverged (non-finite state)")
             if stop_check is not None and (reason := stop_check()):
                 info.stop_reason = f"step {k} (t = {times[k]:.3f} s): {reason}"
@@ -138,5 +151,12 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
             info.completed = True
     except SolverFailure as exc:
         info.stop_reason = str(exc)
+    buf.n = n
+    b_time[:n] *= 1e6  # [s] -> [us]
+    # |e_p|, |e_r| summed in the order x, y, z; float_power squares with pow(), as the
+    # per-step code (`x ** 2` of a float64 scalar) did, where np.square can differ by an ulp.
+    e2 = np.float_power(error[:n], 2.0)
+    buf.pos_error[:n] = np.sqrt(e2[:, 0] + e2[:, 1] + e2[:, 2])
+    buf.rot_error[:n] = np.sqrt(e2[:, 3] + e2[:, 4] + e2[:, 5])
     manipulability.derive(buf)
     return info, buf
