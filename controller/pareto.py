@@ -43,6 +43,7 @@ class Setting:
     healthy: bool
     runs: int
     pareto: bool = False
+    accel: float = 0.0  # worst-case peak joint acceleration qddot_peak_rad_s2 [rad/s^2]
 
     @property
     def key(self) -> tuple[str, str]:
@@ -90,21 +91,26 @@ def settings(rows: Sequence[Mapping[str, Any]], error_metric: str = "pos_error_r
             speed_ratio=max(float(r["qdot_limit_ratio"]) for r in rs),
             healthy=all(bool(r["completed"]) and int(r["solver_failures"]) == 0 for r in rs),
             runs=len(rs),
+            accel=max(float(r.get("qddot_peak_rad_s2", 0.0)) for r in rs),
         ))
     mask = pareto_mask([(s.error, s.speed) for s in out])
     return [replace(s, pareto=m) for s, m in zip(out, mask)]
 
 
-def recommend(sets: Sequence[Setting]) -> tuple[int | None, str]:
-    """Index of the recommended setting by `RULE`, and a sentence saying why."""
+def recommend(sets: Sequence[Setting], accel_limit: float | None = None) -> tuple[int | None, str]:
+    """Index of the recommended setting by `RULE`, and a sentence saying why. With
+    `accel_limit` [rad/s^2], a qualifying setting must also keep the worst-case peak joint
+    acceleration at or below it."""
     if not sets:
         return None, "no settings"
-    good = [i for i, s in enumerate(sets) if s.qualifies]
+    good = [i for i, s in enumerate(sets) if s.qualifies and (accel_limit is None or s.accel <= accel_limit)]
     if good:
         i = min(good, key=lambda k: (sets[k].error, sets[k].speed, k))
-        return i, f"{sets[i].name}: smallest worst-case tracking error among the {len(good)} setting(s) within the joint speed limits"
+        extra = f" and the {accel_limit:g} rad/s^2 acceleration limit" if accel_limit is not None else ""
+        return i, f"{sets[i].name}: smallest worst-case tracking error among the {len(good)} setting(s) within the joint speed limits{extra}"
     i = min(range(len(sets)), key=lambda k: (sets[k].speed, sets[k].error, k))
-    return i, (f"no setting kept every joint within its speed limit on every scenario with no failure; "
+    within = " and within the acceleration limit" if accel_limit is not None else ""
+    return i, (f"no setting kept every joint within its speed limit{within} on every scenario with no failure; "
                f"{sets[i].name} has the lowest worst-case peak joint speed")
 
 
@@ -115,11 +121,12 @@ def error_scale(error_metric: str) -> tuple[float, str]:
 
 def settings_table(sets: Sequence[Setting], recommended: int | None, error_metric: str) -> str:
     scale, unit = error_scale(error_metric)
-    head = ["", "solver", "setting", f"worst {error_metric} [{unit}]", "worst peak qdot [rad/s]", "peak / limit", "runs", "ok"]
+    head = ["", "solver", "setting", f"worst {error_metric} [{unit}]", "worst peak qdot [rad/s]", "peak / limit",
+            "worst peak qddot [rad/s2]", "runs", "ok"]
     body = []
     for i, s in enumerate(sets):
         mark = ("R" if i == recommended else " ") + ("*" if s.pareto else " ")
-        body.append([mark, s.solver, s.label, f"{s.error * scale:.3f}", f"{s.speed:.3f}", f"{s.speed_ratio:.2f}", str(s.runs),
+        body.append([mark, s.solver, s.label, f"{s.error * scale:.3f}", f"{s.speed:.3f}", f"{s.speed_ratio:.2f}", f"{s.accel:.1f}", str(s.runs),
                      "yes" if s.healthy else "NO"])
     lines = _columns([head] + body)
     return "\n".join(lines + ["(* Pareto-optimal in worst-case tracking error vs worst-case peak joint speed; R recommended)"])

@@ -646,6 +646,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: all cores; 1 runs in this process)")
     p.add_argument("--error-metric", default="pos_error_rms_m", choices=pareto.ERROR_METRICS,
                    help="the tracking error whose worst case over the scenarios is traded off (default: pos_error_rms_m)")
+    p.add_argument("--accel-limit", type=float, metavar="A",
+                   help="recommend only settings whose worst-case peak joint acceleration is at most A [rad/s^2]")
     p.add_argument("--csv", type=Path, metavar="FILE", help="write one row per run")
     p.add_argument("--out", type=Path, metavar="FILE.rrd", help="write one recording overlaying every run's series")
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the trade-off picture")
@@ -674,6 +676,8 @@ def command(args: argparse.Namespace, out: Any = None) -> int:
         raise ScenarioError("--executor dask needs --scheduler", field="--scheduler", expected="a scheduler address, e.g. tcp://127.0.0.1:8786")
     if args.jobs is not None and args.jobs < 1:
         raise ScenarioError("must be at least 1", field="--jobs", value=args.jobs, has_value=True)
+    if args.accel_limit is not None and not (0 < args.accel_limit < float("inf")):
+        raise ScenarioError("must be a positive number", field="--accel-limit", value=args.accel_limit, has_value=True)
     grids = [parse_grid(g) for g in args.grid]
     tasks = plan(args.scenarios, names, grids, parse_overrides(args.set), series=args.out is not None)
 
@@ -704,7 +708,7 @@ def command(args: argparse.Namespace, out: Any = None) -> int:
               + (f"; their rows are in {args.csv}" if args.csv is not None else ""), file=out)
         return EXIT_INTERRUPTED + caught.get("signum", signal.SIGINT)
     sets = pareto.settings(table, args.error_metric)
-    rec, why = pareto.recommend(sets)
+    rec, why = pareto.recommend(sets, args.accel_limit)
     flags = {s.key: s for s in sets}
     for r in table:
         s = flags[(r["solver"], r["setting"])]
@@ -717,7 +721,8 @@ def command(args: argparse.Namespace, out: Any = None) -> int:
     print(f"sweep: {len(tasks)} runs, {len(sets)} settings x {len(scn_names)} scenarios ({', '.join(scn_names)}); "
           f"tracking error = worst case over the scenarios of {args.error_metric}", file=out)
     print(pareto.settings_table(sets, rec, args.error_metric), file=out)
-    print(pareto.RULE, file=out)
+    print(pareto.RULE + (f"; with --accel-limit, also worst-case peak joint acceleration <= {args.accel_limit:g} rad/s^2"
+                         if args.accel_limit is not None else ""), file=out)
     print(f"=> {why}", file=out)
     if args.csv is not None:
         write_csv(args.csv, columns(tasks), table)

@@ -166,6 +166,16 @@ def test_settings_use_worst_case_over_scenarios() -> None:
     assert sets[i].label == "l=0.2" and "within the joint speed limits" in why
 
 
+def test_accel_limit_narrows_the_recommendation() -> None:
+    rows = [_row("dls", "l=0.05", "a", 0.001, 2.0), _row("dls", "l=0.1", "a", 0.002, 1.0)]
+    rows[0]["qddot_peak_rad_s2"], rows[1]["qddot_peak_rad_s2"] = 50.0, 10.0
+    sets = pareto.settings(rows)
+    assert sets[pareto.recommend(sets)[0]].label == "l=0.05"
+    assert sets[pareto.recommend(sets, accel_limit=20.0)[0]].label == "l=0.1"
+    i, why = pareto.recommend(sets, accel_limit=5.0)
+    assert why.startswith("no setting") and sets[i].label == "l=0.1"  # lowest peak speed
+
+
 def test_recommend_when_nothing_qualifies() -> None:
     rows = [_row("dls", "l=0.1", "a", 0.001, 9.0), _row("dls", "l=0.2", "a", 0.002, 6.0),
             _row("qp", "l=0.2", "a", 0.003, 1.0, failures=3)]
