@@ -42,6 +42,7 @@ TOOL_COLOR = (0, 160, 255)
 
 # Sizes of the per-step 3D glyphs.
 ELLIPSOID_SCALE = 0.2  # [m] of half-axis per unit singular value of J[:3] [m/s per rad/s]
+ROT_ELLIPSOID_SCALE = 0.08  # [m] of half-axis per unit singular value of J[3:] [rad/s per rad/s]
 WEAKEST_ARROW_LENGTH = 0.15  # [m], fixed: the direction matters, its size is the ellipsoid's
 TWIST_LINEAR_SCALE = 0.5  # [m] of arrow per [m/s] (the distance covered in 0.5 s)
 TWIST_ANGULAR_SCALE = 0.1  # [m] of arrow per [rad/s]
@@ -152,13 +153,18 @@ def active_limits(buf: RunBuffers, info: RunInfo) -> Array:
 
 def translational_svd(J: Array) -> tuple[Array, Array]:
     """For J (n, 6, 6): singular values (n, 3) of J[:, :3] (descending, [m/rad]) and U (n, 3, 3)
-    with det U = +1 (columns: the principal directions in the world frame).
+    with det U = +1 (columns: the principal directions in the world frame). See block_svd."""
+    return block_svd(J[:, :3, :])
+
+
+def block_svd(Jv: Array) -> tuple[Array, Array]:
+    """For a (n, 3, 6) block of J: its singular values (n, 3), descending, and left singular
+    vectors U (n, 3, 3) with det U = +1.
 
     Closed form on A = J[:3] J[:3]^T: eigenvalues by the trigonometric method (absolute error
     ~ eps * |A|, also near repeated eigenvalues), the largest and smallest eigenvectors as
     cross products of rows of A - lambda I, the middle one as their cross product. Rows where
     that is ill-conditioned (two nearly equal eigenvalues) fall back to numpy's eigh."""
-    Jv = J[:, :3, :]
     A = Jv @ Jv.transpose(0, 2, 1)
     n = len(A)
     a00, a11, a22 = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
@@ -366,6 +372,9 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
                                                   labels=["v", "w"], show_labels=False), static=True)
     rec.log("world/manipulability/ellipsoid",
             rr.Ellipsoids3D.from_fields(colors=packed([(49, 130, 189, 90)]), fill_mode="solid"), static=True)
+    rec.log("world/manipulability/rotational_ellipsoid",
+            rr.Ellipsoids3D.from_fields(colors=packed([(117, 107, 177, 255)]), fill_mode="majorwireframe",
+                                        line_radii=[0.0015]), static=True)
     rec.log("world/manipulability/weakest", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.005]), static=True)
     if not n:
         return
@@ -380,6 +389,9 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
     quat = quat_xyzw(U)
     rec.send_columns("world/manipulability/ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
         centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat))
+    svr, Ur = block_svd(buf.J[:n, 3:, :])
+    rec.send_columns("world/manipulability/rotational_ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
+        centers=p, half_sizes=np.maximum(svr * ROT_ELLIPSOID_SCALE, 1e-4), quaternions=quat_xyzw(Ur)))
     weakest = _continuous_sign(U[:, :, 2].copy())
     rec.send_columns("world/manipulability/weakest", indexes=times, columns=rr.Arrows3D.columns(
         origins=p, vectors=weakest * WEAKEST_ARROW_LENGTH))
@@ -390,7 +402,7 @@ def floor(rec: Any, entity: str, half: float = 1.0, spacing: float = 0.25) -> No
     import rerun as rr
 
     rec.log(f"{entity}/plate", rr.Boxes3D(half_sizes=[[half, half, 0.001]], centers=[[0, 0, -0.0011]],
-                                         colors=packed([(60, 75, 95)]), fill_mode="solid"), static=True)
+                                         colors=packed([(45, 52, 62)]), fill_mode="solid"), static=True)
     ticks = np.arange(-half, half + 1e-9, spacing)
     lines = [[[x, -half, 0.0], [x, half, 0.0]] for x in ticks] + [[[-half, y, 0.0], [half, y, 0.0]] for y in ticks]
     rec.log(f"{entity}/grid", rr.LineStrips3D(lines, colors=packed([(170, 180, 190)]), radii=0.001), static=True)
@@ -453,7 +465,7 @@ def blueprint(prefixes: list[str] | None = None) -> Any:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(name="3D", origin="/world",
-                              eye_controls=rrb.EyeControls3D(position=(1.3, -1.3, 0.9), look_target=(0.1, 0.0, 0.35),
+                              eye_controls=rrb.EyeControls3D(position=(0.45, -1.2, 0.85), look_target=(-0.25, -0.1, 0.38),
                                                              eye_up=(0.0, 0.0, 1.0))),
             rrb.Tabs(
                 rrb.Vertical(ts("Singular values", "manipulability/sigma"), ts("Yoshikawa", "manipulability/yoshikawa"),
@@ -470,7 +482,7 @@ def blueprint(prefixes: list[str] | None = None) -> Any:
             ),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(timeline="sim_time"),
+        rrb.TimePanel(timeline="sim_time", state="collapsed"),
         collapse_panels=True,
     )
 

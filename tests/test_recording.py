@@ -90,7 +90,7 @@ def test_entity_paths(runs):
     for b, name in zip(range(1, m.nbody), buf.body_names):
         expected |= {f"world/robot/{name}/{m.geom(int(g)).name}" for g in np.flatnonzero(m.geom_bodyid == b)}
     expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
-                 "world/tool_path", "world/twist", "world/manipulability/ellipsoid",
+                 "world/tool_path", "world/twist", "world/manipulability/ellipsoid", "world/manipulability/rotational_ellipsoid",
                  "world/manipulability/weakest", "__properties/run", "__properties/end"}
     missing = expected - set(ch)
     assert not missing, missing
@@ -183,6 +183,10 @@ def test_recorded_3d_matches_run(runs):
                   np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
     dots = np.abs(np.einsum("nij,nij->nj", R, U))
     np.testing.assert_allclose(dots, 1.0, atol=1e-5)
+    # The rotational ellipsoid: half-sizes from the SVD of J[3:].
+    s_rot = np.linalg.svd(buf.J[:n, 3:, :], compute_uv=False)
+    _, hs = _temporal(ch, "world/manipulability/rotational_ellipsoid", "Ellipsoids3D:half_sizes")
+    np.testing.assert_allclose(np.asarray(hs).reshape(n, 3), s_rot * recording.ROT_ELLIPSOID_SCALE, rtol=1e-6)
     # The weakest direction: |u^T J_v| equals the smallest singular value (to float32 precision).
     _, wk = _temporal(ch, "world/manipulability/weakest", "Arrows3D:vectors")
     u = np.asarray(wk, float).reshape(n, 3) / recording.WEAKEST_ARROW_LENGTH
