@@ -73,8 +73,13 @@ def _col(field: str, idx: int | None = None) -> Callable[[RunBuffers, RunInfo, d
         a = getattr(buf, field)[: buf.n]
         if idx is not None:
             a = a[:, idx]
-        return a.reshape(buf.n, -1)
+        return _2d(a)
     return get
+
+
+def _2d(a: Array) -> Array:
+    """Rows of series columns: (n,) -> (n, 1); (n, k) unchanged (also for n = 0)."""
+    return a[:, None] if a.ndim == 1 else a
 
 
 def packed(colors: Any) -> Array:
@@ -103,7 +108,7 @@ def _joint_velocities(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -
 
 
 def _extra(name: str) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
-    return lambda buf, info, extra: extra[name].reshape(buf.n, -1)
+    return lambda buf, info, extra: _2d(extra[name])
 
 
 _SIGMA_COLORS = [(8, 48, 107), (8, 81, 156), (33, 113, 181), (66, 146, 198), (107, 174, 214), (214, 39, 40)]

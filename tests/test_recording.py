@@ -334,7 +334,13 @@ def test_rerun_verify_passes_on_every_file(runs, tmp_path):
     info, buf, summ = _run(stop_after=1)
     assert buf.n == 1 and not info.completed
     files.append(recording.write(tmp_path / "one_step.rrd", info, buf, summ))
+    # A run that failed before its first step was stored: no rows at all.
+    buf.n = 0
+    info.stop_reason = "step 0 (t = 0.000 s): solver dls raised RuntimeError: injected"
+    files.append(recording.write(tmp_path / "no_step.rrd", info, buf, metrics.summary(info, buf)))
     for f in files:
         res = subprocess.run([str(RERUN), "rrd", "verify", str(f)], capture_output=True, text=True, timeout=120)
         assert res.returncode == 0, (f, res.stdout, res.stderr)
-    assert recording.read(files[-1])[1].n == 1
+    assert recording.read(files[-2])[1].n == 1
+    info0, buf0, _ = recording.read(files[-1])
+    assert buf0.n == 0 and not info0.completed and "injected" in info0.stop_reason
