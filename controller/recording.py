@@ -131,7 +131,8 @@ SERIES: list[Series] = [
     Series("joints/velocity_limits", [f"{j} {b} limit [rad/s]" for b in ("+", "-") for j in JOINT_LABELS],
            [_lighter(c, 0.55) for _ in range(2) for c in JOINT_COLORS], _joint_velocity_limits, constant=True),
     Series("tracking/position_error", ["position error [m]"], [TOOL_COLOR], _col("pos_error"), (("pos_error", None),)),
-    Series("tracking/orientation_error", ["orientation error [rad]"], [(117, 107, 177)], _col("rot_error"), (("rot_error", None),)),
+    Series("tracking/orientation_error", ["orientation error [rad]"], [(117, 107, 177)], _col("rot_error"),
+           (("rot_error", None),)),
     Series("solver/damping", ["damping lambda [-]"], [(230, 85, 13)], _col("damping"), (("damping", None),)),
     Series("solver/alpha", ["alpha [-]"], [(49, 163, 84)], _col("alpha"), (("alpha", None),)),
     Series("solver/status", ["status [code]", "ok [0/1]", "iterations [-]"], [(117, 107, 177), (49, 163, 84), (140, 86, 75)],
@@ -162,9 +163,20 @@ def translational_svd(J: Array) -> tuple[Array, Array]:
     return block_svd(J[:, :3, :])
 
 
-def block_svd(Jv: Array) -> tuple[Array, Array]:
+def block_svd(Jv: Array, rows: int = 32768) -> tuple[Array, Array]:
     """For a (n, 3, 6) block of J: its singular values (n, 3), descending, and left singular
-    vectors U (n, 3, 3) with det U = +1.
+    vectors U (n, 3, 3) with det U = +1; computed `rows` at a time to bound the temporaries."""
+    n = len(Jv)
+    if n <= rows:
+        return _block_svd(Jv)
+    s, U = np.empty((n, 3)), np.empty((n, 3, 3))
+    for a in range(0, n, rows):
+        s[a:a + rows], U[a:a + rows] = _block_svd(Jv[a:a + rows])
+    return s, U
+
+
+def _block_svd(Jv: Array) -> tuple[Array, Array]:
+    """block_svd on one batch.
 
     Closed form on A = J[:3] J[:3]^T: eigenvalues by the trigonometric method (absolute error
     ~ eps * |A|, also near repeated eigenvalues), the largest and smallest eigenvectors as
@@ -306,7 +318,8 @@ def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: l
     style = rr.SeriesLines(names=names, colors=packed(colors), interpolation_mode="StepAfter" if step_lines else None)
     rec.log(entity, style, static=True)
     if len(values):
-        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)))
+        cols = rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64))
+        rec.send_columns(entity, indexes=times, columns=cols)
 
 
 def _properties(rec: Any, info: RunInfo, summary: dict[str, Any]) -> None:

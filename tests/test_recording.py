@@ -149,11 +149,11 @@ def test_recorded_numbers_equal_buffers(runs):
     _, act = _temporal(ch, "solver/active_limits", "Scalars:scalars")
     ref = []
     for k in range(n):
-        p = sum(1 for j in range(6) if buf.q[k, j] - info.joint_lower[j] < recording.POSITION_LIMIT_TOL
-                or info.joint_upper[j] - buf.q[k, j] < recording.POSITION_LIMIT_TOL)
-        v = sum(1 for j in range(6) if abs(buf.qdot_cmd[k, j]) >= info.velocity_limit[j] * (1 - recording.VELOCITY_LIMIT_TOL))
-        ref.append(p + v >= 0 and [p + v, p, v])
-    assert np.asarray(act)[:, 1:].tolist() == [r[1:] for r in ref]
+        at_p = [buf.q[k, j] - info.joint_lower[j] < recording.POSITION_LIMIT_TOL
+                or info.joint_upper[j] - buf.q[k, j] < recording.POSITION_LIMIT_TOL for j in range(6)]
+        at_v = [abs(buf.qdot_cmd[k, j]) >= info.velocity_limit[j] * (1 - recording.VELOCITY_LIMIT_TOL) for j in range(6)]
+        ref.append([sum(a or b for a, b in zip(at_p, at_v)), sum(at_p), sum(at_v)])
+    assert np.asarray(act).tolist() == ref
 
 
 def test_recorded_3d_matches_run(runs):
@@ -209,7 +209,8 @@ def test_blueprint_stored(runs):
             if "TimePanelBlueprint:timeline" in cols:
                 timeline = rb.column("TimePanelBlueprint:timeline").to_pylist()[0]
         assert "3D" in names and "3D" in classes and "TextLog" in classes and classes.count("TimeSeries") >= 12
-        assert {"Singular values", "Yoshikawa", "Position error", "Damping", "Active limits", "Joint positions", "Joint velocities"} <= set(names)
+        assert {"Singular values", "Yoshikawa", "Position error", "Damping", "Active limits", "Joint positions",
+                "Joint velocities"} <= set(names)
         assert _one(timeline) == "sim_time"
         if path == runs["compare"][0]:
             for lab in runs["compare"][1]:
@@ -296,8 +297,9 @@ def test_bad_and_truncated_files_exit_2(runs, tmp_path, capsys):
 
 def test_compare_overlays_every_run(runs, capsys):
     path, labs, summaries = runs["compare"]
-    assert labs == ["dls_damping_0.05", "dls_damping_0.2", "qp_damping_0.01"] or len(set(labs)) == 3
-    assert len(set(labs)) == 3
+    # Named by what differs: the solver, and the damping among the two dls runs.
+    assert len(set(labs)) == 3 and labs[0].startswith("dls_damping_") and labs[1] == "dls_damping_0.2"
+    assert labs[2].startswith("qp")
     ch = _chunks(path)
     for lab, key in zip(labs, ("dls", "dls_damped", "qp")):
         src = _chunks(runs[key][0])
