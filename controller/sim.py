@@ -4,8 +4,9 @@ Everything that can be done once is done before the loop: the targets of every s
 sampled from the trajectory in one vectorised call, the solver is built and warmed, and the
 buffers are allocated. Each step then reads the state, forms the twist, solves, commands and
 steps the physics, and writes one row; what can wait (the error norms) is computed after the
-loop in one vectorised pass. The step allocates nothing and makes no view: every array it
-touches is bound to a local name before the loop (see benchmarks/bench_step.py for its cost).
+loop in one vectorised pass. Every array the step touches is bound to a local name before the
+loop, so that the step allocates no array data (only the target rows' views, a few hundred
+bytes); benchmarks/bench_step.py measures its cost.
 """
 
 from __future__ import annotations

@@ -1,0 +1,426 @@
+"""Cost of one control step, physics included, side by side with the floor and with mink.
+
+    python benchmarks/bench_step.py                 # full table (about a minute)
+    python benchmarks/bench_step.py --reps 3 --steps 1000 --no-mink --no-cli
+
+Every case follows the same target, circle.toml's, on the bundled UR5 model, in this one
+process; the cases run round-robin, one repetition of each in turn, so that a change of load
+on the machine touches them all alike. A step's time is the wall time between two calls of
+the same hook at the end of consecutive steps (for the project's loop, the `stop_check` of
+`sim.run`), so it covers the whole loop body: sensing, control law, solver, bookkeeping and
+physics. Medians and interquartile ranges are over all steps of all repetitions.
+
+Cases:
+- floor: mj_step + mj_jacSite + one 6x6 numpy.linalg.solve of the feed-forward twist, inline;
+- every registered solver through `sim.run` (the registry is iterated, so new solvers appear);
+- qp with position bounds active (joint_limits.toml's elbow and wrist-1 band on circle.toml's
+  target), with speed bounds active, and through every other installed qpsolvers backend;
+- mink's solve_ik (optional extra `bench`) with a FrameTask on the tool0 site,
+  ConfigurationLimit and VelocityLimit on the same (tightened) model, with OSQP and daqp;
+- `rrc run circle` with and without the recording (wall time of the whole command);
+- memory allocated per control step (tracemalloc) for dls and qp.
+It ends with the ratios of the issue's targets and whether each holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import platform
+import sys
+import tempfile
+import time
+import tracemalloc
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controller import cli, scenario, sim, solvers  # noqa: E402
+from controller.arm import JOINT_NAMES, TOOL_SITE, Arm  # noqa: E402
+from controller.trajectory import Trajectory  # noqa: E402
+
+TARGET = "circle"
+# joint_limits.toml's band for the elbow and wrist 1 [rad], put on circle.toml's target.
+BAND = {"limits.position_lower": "[-6.283185307179586, -6.283185307179586, 1.45, -1.75, -6.283185307179586, -6.283185307179586]",
+        "limits.position_upper": "[6.283185307179586, 6.283185307179586, 1.75, -1.45, 6.283185307179586, 6.283185307179586]"}
+SLOW = {"limits.velocity": "[0.5, 0.5, 0.5, 0.5, 0.5, 0.5]"}  # [rad/s], below the circle's 1.03 rad/s peak
+
+
+class StepClock:
+    """The hook called at the end of every step: records the time, stops after `limit` steps
+    (by returning a reason, as `sim.run`'s stop_check does)."""
+
+    def __init__(self, limit: int) -> None:
+        self.t = np.empty(limit + 1)
+        self.limit = limit
+        self.k = 0
+        self.ctrl: np.ndarray | None = None  # the loop's own record of controller time [us]
+        self._clock = time.perf_counter
+
+    def start(self) -> None:
+        self.t[0] = self._clock()
+        self.k = 1
+
+    def __call__(self) -> str:
+        self.t[self.k] = self._clock()
+        self.k += 1
+        return "step limit" if self.k > self.limit else ""
+
+    def step_times_us(self) -> np.ndarray:
+        # The first interval holds the start-up of the loop (first calls, caches): dropped.
+        return np.diff(self.t[1: self.k]) * 1e6
+
+
+class MemClock(StepClock):
+    """The same hook, recording per step the peak of traced memory above the step's start [B]
+    (what the step needed at once) and the net growth [B] (what it kept)."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(limit)
+        self.peak = np.zeros(limit + 1)
+        self.net = np.zeros(limit + 1)
+        self._base = 0
+
+    def start(self) -> None:
+        tracemalloc.reset_peak()
+        self._base = tracemalloc.get_traced_memory()[0]
+        self.k = 1
+
+    def __call__(self) -> str:
+        cur, peak = tracemalloc.get_traced_memory()
+        self.peak[self.k] = peak - self._base
+        self.net[self.k] = cur - self._base
+        self.k += 1
+        tracemalloc.reset_peak()
+        self._base = tracemalloc.get_traced_memory()[0]
+        return "step limit" if self.k > self.limit else ""
+
+
+@dataclass
+class Case:
+    label: str
+    run: Callable[[StepClock], str]  # runs the loop with the hook; returns a note
+    times: list[np.ndarray] = field(default_factory=list)
+    ctrl: list[np.ndarray] = field(default_factory=list)  # the loop's own controller time [us]
+    note: str = ""
+    error: str = ""
+
+
+# ---------------------------------------------------------------------------- the cases
+
+
+def target_of(scn: scenario.Scenario, arm: Arm):
+    """The target of every control step of `scn` (as sim.run samples it) and the period [s]."""
+    dt = 1.0 / scn.controller.control_rate_hz
+    traj = Trajectory(scn.segments, arm.p.copy(), arm.R.copy())
+    steps = int(round(traj.duration / dt)) + 1
+    return traj.sample(np.arange(steps) * dt), dt, steps
+
+
+def floor_case(scn: scenario.Scenario) -> Callable[[StepClock], str]:
+    def run(clock: StepClock) -> str:
+        arm = Arm()
+        arm.reset(np.asarray(scn.start.q, float))
+        target, dt, steps = target_of(scn, arm)
+        twist = np.ascontiguousarray(np.concatenate([target.v, target.w], axis=1))
+        m, d, site = arm.model, arm.data, arm.site
+        J = np.zeros((6, m.nv))
+        Jp, Jr = J[:3], J[3:]
+        ctrl = d.ctrl[:6]
+        clock.start()
+        for k in range(min(steps, clock.limit)):
+            mujoco.mj_step(m, d)
+            mujoco.mj_jacSite(m, d, Jp, Jr, site)
+            ctrl[:] = np.linalg.solve(J, twist[k])
+            clock()
+        return "feed-forward only"
+
+    return run
+
+
+@dataclass(frozen=True)
+class NoParams:
+    pass
+
+
+class NoOp:
+    """A solver that does nothing (commands zero): the loop's cost without a solver."""
+
+    def __init__(self, params: NoParams, context: solvers.Context) -> None:
+        self.result = solvers.SolverResult()
+
+    def solve(self, J: np.ndarray, v: np.ndarray, q: np.ndarray) -> solvers.SolverResult:
+        return self.result
+
+
+NOOP = "bench-noop"
+
+
+def project_case(scn: scenario.Scenario, solver: str) -> Callable[[StepClock], str]:
+    def run(clock: StepClock) -> str:
+        clock.start()
+        info, buf = sim.run(scn, solver, NoParams() if solver == NOOP else None, stop_check=clock)
+        clock.ctrl = buf.solve_time_us[1:buf.n].copy()
+        n = buf.n
+        if n < min(clock.limit, len(buf.t)) or not (info.completed or info.stop_reason.endswith("step limit")):
+            raise RuntimeError(info.stop_reason)
+        qp_steps = np.count_nonzero(buf.iterations[:n])
+        note = f"pos rms {np.sqrt(np.mean(buf.pos_error[:n] ** 2)) * 1e3:.3f} mm"
+        if qp_steps:
+            times = clock.step_times_us()  # times[j] is step j + 1's
+            solved = buf.iterations[1: 1 + len(times)] > 0
+            note += f", QP solved in {100 * qp_steps / n:.0f}% of steps, median {np.median(times[solved]):.0f} us on those"
+        return note
+
+    return run
+
+
+def mink_case(scn: scenario.Scenario, backend: str) -> Callable[[StepClock], str]:
+    import mink
+
+    def run(clock: StepClock) -> str:
+        arm = Arm()  # the same model; its limits tightened like the scenario's
+        limits = sim.joint_limits(scn, arm)
+        m, d = arm.model, arm.data
+        jids = [m.joint(n).id for n in JOINT_NAMES]
+        m.jnt_range[jids, 0] = limits.lower
+        m.jnt_range[jids, 1] = limits.upper
+        arm.reset(np.asarray(scn.start.q, float))
+        target, dt, steps = target_of(scn, arm)
+        # The pose to reach at the end of each step (precomputed: no cost in the loop).
+        quat = np.empty((steps, 4))
+        for k in range(steps):
+            mujoco.mju_mat2Quat(quat[k], target.R[k].ravel())
+        nxt = np.minimum(np.arange(steps) + 1, steps - 1)
+        goals = [mink.SE3(np.concatenate([quat[j], target.p[j]])) for j in nxt]
+        cfg = mink.Configuration(m, d.qpos.copy())
+        task = mink.FrameTask(TOOL_SITE, "site", position_cost=1.0, orientation_cost=1.0)
+        lims = [mink.ConfigurationLimit(m),
+                mink.VelocityLimit(m, dict(zip(JOINT_NAMES, limits.velocity.tolist())))]
+        tasks = [task]
+        ctrl, qpos, p = d.ctrl[:6], d.qpos, arm.p
+        err = np.zeros(steps)
+        clock.start()
+        n = min(steps, clock.limit)
+        for k in range(n):
+            cfg.update(qpos)
+            task.set_target(goals[k])
+            ctrl[:] = mink.solve_ik(cfg, tasks, dt, backend, limits=lims)
+            mujoco.mj_step(m, d)
+            err[k] = np.linalg.norm(target.p[k] - p)  # after mj_step, p is the pose the step started from
+            clock()
+        return f"pos rms {np.sqrt(np.mean(err[:n] ** 2)) * 1e3:.3f} mm"
+
+    return run
+
+
+def cli_case(record: bool, out: Path) -> Callable[[StepClock], str]:
+    args = ["run", TARGET] + (["--out", str(out)] if record else ["--no-record"])
+
+    def run(clock: StepClock) -> str:
+        with contextlib.redirect_stdout(io.StringIO()):
+            t0 = time.perf_counter()
+            code = cli.main(args)
+            clock.t[:2] = t0, time.perf_counter()
+        clock.k = 2
+        if code != 0:
+            raise RuntimeError(f"rrc {' '.join(args)} exited {code}")
+        return "rrc " + " ".join(args[1:]).replace(str(out), "FILE.rrd")
+
+    return run
+
+
+# ---------------------------------------------------------------------------- measuring
+
+
+def memory(scn: scenario.Scenario, solver: str, steps: int) -> tuple[float, float, float]:
+    """Median and max per-step peak [B], and mean net growth per step [B], under tracemalloc,
+    less the same figures for a loop that does nothing but call the hook."""
+    tracemalloc.start()
+    try:
+        idle = MemClock(steps)
+        idle.start()
+        for _ in range(steps):
+            idle()
+        clock = MemClock(steps)
+        clock.start()
+        sim.run(scn, solver, NoParams() if solver == NOOP else None, stop_check=clock)
+    finally:
+        tracemalloc.stop()
+    k = clock.k
+    base = np.median(idle.peak[2:idle.k])
+    peak = clock.peak[2:k] - base
+    net = clock.net[2:k] - np.median(idle.net[2:idle.k])
+    return float(np.median(peak)), float(np.max(peak)), float(np.mean(net))
+
+
+def stats(samples: list[np.ndarray]) -> tuple[float, float, float]:
+    x = np.concatenate(samples)
+    q1, med, q3 = np.percentile(x, [25, 50, 75])
+    return float(med), float(q1), float(q3)
+
+
+def machine() -> str:
+    cpu = platform.processor() or "?"
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, MuJoCo {mujoco.__version__}, "
+            f"numpy {np.__version__}, {time.strftime('%Y-%m-%d %H:%M %Z')}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--reps", type=int, default=5, help="repetitions of every case (default 5)")
+    ap.add_argument("--steps", type=int, default=0, help="control steps per run (default: the whole circle, 2351)")
+    ap.add_argument("--cli-reps", type=int, default=0, help="repetitions of the rrc run cases (default: --reps)")
+    ap.add_argument("--no-mink", action="store_true", help="skip mink")
+    ap.add_argument("--no-cli", action="store_true", help="skip `rrc run` with and without recording")
+    ap.add_argument("--no-memory", action="store_true", help="skip the tracemalloc pass")
+    ap.add_argument("--only", default="", help="comma-separated substrings: run only cases whose label contains one")
+    args = ap.parse_args(argv)
+    # mink hands qpsolvers dense matrices, which it converts for OSQP at every step with a
+    # warning each time: that cost is part of what is measured, the warnings are not shown.
+    warnings.filterwarnings("ignore", message="Converted matrix")
+
+    base = scenario.load(TARGET)
+    full = int(round(base.duration * base.controller.control_rate_hz)) + 1
+    steps = args.steps or full
+    import qpsolvers
+
+    backends = [b for b in sorted(qpsolvers.available_solvers) if b != "osqp"]
+    cases = [Case("floor: mj_step + mj_jacSite + linalg.solve", floor_case(base))]
+    # The loop around a solver that does nothing: physics + control law + bookkeeping. It is
+    # registered for this process only, after the registry's own names were listed.
+    names = solvers.names()
+    solvers.REGISTRY[NOOP] = solvers.registry.SolverSpec(NOOP, NoParams, NoOp, "benchmark only")
+    cases.append(Case("loop with a no-op solver", project_case(base, NOOP)))
+    for name in names:
+        if name == "qp":
+            cases.append(Case("qp (osqp), no bound active", project_case(scenario.load(TARGET, solver="qp"), "qp")))
+            cases.append(Case("qp (osqp), position bounds active", project_case(scenario.load(TARGET, BAND, solver="qp"), "qp")))
+            cases.append(Case("qp (osqp), speed bounds active", project_case(scenario.load(TARGET, SLOW, solver="qp"), "qp")))
+            for b in backends:
+                scn = scenario.load(TARGET, {**BAND, "controller.qp.backend": b}, solver="qp")
+                cases.append(Case(f"qp ({b}), position bounds active", project_case(scn, "qp")))
+        else:
+            cases.append(Case(name, project_case(scenario.load(TARGET, solver=name), name)))
+    mink_note = ""
+    if not args.no_mink:
+        try:
+            import mink  # noqa: F401
+
+            band = scenario.load(TARGET, BAND)
+            for b in ("osqp", "daqp"):
+                if b in qpsolvers.available_solvers:
+                    cases.append(Case(f"mink solve_ik ({b}), position bounds", mink_case(band, b)))
+        except ImportError:
+            mink_note = "mink not installed (pip install 'rrc-ur5[bench]')"
+    if args.only:
+        keys = args.only.split(",")
+        cases = [c for c in cases if c.label.startswith("floor") or any(s in c.label for s in keys)]
+    tmp = tempfile.TemporaryDirectory()
+    cli_cases = [] if args.no_cli else [Case("rrc run circle --no-record", cli_case(False, Path(tmp.name) / "r.rrd")),
+                                        Case("rrc run circle (recording)", cli_case(True, Path(tmp.name) / "r.rrd"))]
+
+    print(f"machine: {machine()}")
+    print(f"target: {TARGET}.toml, {steps} control steps per run, {args.reps} repetitions, round-robin")
+    print("time per control step = whole loop body, physics included; ctrl = the loop's own record of")
+    print("controller time per step (control law + solver, no physics, no bookkeeping)")
+    if mink_note:
+        print(mink_note)
+    for rep in range(args.reps):
+        for c in cases:
+            if c.error:
+                continue
+            clock = StepClock(steps)
+            try:
+                c.note = c.run(clock)
+            except Exception as exc:  # a broken case is reported, the others go on
+                c.error = f"{type(exc).__name__}: {exc}"[:100]
+                continue
+            c.times.append(clock.step_times_us())
+            if clock.ctrl is not None:
+                c.ctrl.append(clock.ctrl)
+    for rep in range(args.cli_reps or args.reps):
+        for c in cli_cases:
+            clock = StepClock(1)
+            try:
+                c.note = c.run(clock)
+            except Exception as exc:
+                c.error = f"{type(exc).__name__}: {exc}"[:100]
+                continue
+            c.times.append(np.diff(clock.t[:2]) * 1e3)  # [ms]
+
+    med = {}
+    floor = stats(cases[0].times)[0]
+    print()
+    print(f"{'case':<44} {'median':>9} {'IQR':>17} {'x floor':>8} {'ctrl':>6}  notes")
+    print(f"{'':<44} {'[us/step]':>9} {'[us/step]':>17} {'':>8} {'[us]':>6}")
+    for c in cases:
+        if c.error or not c.times:
+            print(f"{c.label:<44} {'-':>9} {'-':>17} {'-':>8} {'-':>6}  {c.error}")
+            continue
+        m, q1, q3 = stats(c.times)
+        med[c.label] = m
+        ctrl = f"{stats(c.ctrl)[0]:6.1f}" if c.ctrl else f"{'':6}"
+        print(f"{c.label:<44} {m:9.1f} {f'{q1:.1f} - {q3:.1f}':>17} {m / floor:8.2f} {ctrl}  {c.note}")
+    for c in cli_cases:
+        if c.error or not c.times:
+            print(f"{c.label:<44} {'-':>9}  {c.error}")
+            continue
+        m, q1, q3 = stats(c.times)
+        med[c.label] = m
+        print(f"{c.label:<44} {m:7.0f} ms {f'{q1:.0f} - {q3:.0f} ms':>17} {'':>8}  wall time of the command")
+
+    mem = {}
+    if not args.no_memory:
+        print()
+        print(f"{'memory per control step (tracemalloc)':<44} {'peak median':>12} {'peak max':>10} {'net mean':>10}")
+        for label, name, ov in (("loop with a no-op solver", NOOP, {}), ("dls", "dls", {}), ("qp, no bound active", "qp", {}),
+                                ("qp, position bounds active", "qp", BAND)):
+            pk, mx, net = memory(scenario.load(TARGET, ov, solver=None if name == NOOP else name), name, steps)
+            if name != NOOP:
+                mem[label] = pk
+            print(f"{label:<44} {pk:10.0f} B {mx:8.0f} B {net:8.1f} B")
+
+    print()
+    print("targets (ratios of medians in this run):")
+    checks: list[tuple[str, float | None, float, str]] = []
+
+    def ratio(a: str, b: str) -> float | None:
+        return med[a] / med[b] if a in med and b in med else None
+
+    dls, qpb = "dls", "qp (osqp), position bounds active"
+    checks.append(("dls loop / floor", ratio(dls, cases[0].label), 1.3, "<="))
+    checks.append(("qp (osqp, bounds active) / dls loop", ratio(qpb, dls), 2.5, "<="))
+    checks.append(("mink (osqp) / qp (osqp, bounds active)", ratio("mink solve_ik (osqp), position bounds", qpb), 10.0, ">="))
+    checks.append(("mink (daqp) / qp (osqp, bounds active)", ratio("mink solve_ik (daqp), position bounds", qpb), 2.0, ">="))
+    rec = ratio("rrc run circle (recording)", "rrc run circle --no-record")
+    checks.append(("recording overhead (rrc run)", None if rec is None else rec - 1.0, 0.15, "<="))
+    for label, pk in mem.items():
+        checks.append((f"allocation per step, {label} [KB]", pk / 1024, 2.0, "<="))
+    for label, value, bound, op in checks:
+        if value is None:
+            print(f"  {label:<52} not measured")
+            continue
+        ok = value <= bound if op == "<=" else value >= bound
+        shown = f"{value:.0%}" if "overhead" in label else f"{value:.2f}"
+        bound_shown = f"{bound:.0%}" if "overhead" in label else f"{bound:g}"
+        print(f"  {label:<52} {shown:>7}  target {op} {bound_shown:<5} {'holds' if ok else 'MISSED'}")
+    tmp.cleanup()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
