@@ -42,7 +42,8 @@ class RunBuffers:
     qdot_cmd (N, 6) commanded speeds [rad/s]; tool_p, target_p (N, 3) [m];
     tool_quat, target_quat (N, 4); twist_cmd (N, 6) commanded twist [m/s, rad/s];
     pos_error (N,) [m], rot_error (N,) [rad]; J (N, 6, 6); solver record: ok, status,
-    damping, alpha, iterations, solve_time_us (controller time per step [us], physics
+    damping (the largest lambda applied), damping_dir (N, 6) (lambda per singular direction),
+    alpha, iterations, solve_time_us (controller time per step [us], physics
     excluded); body_p (N, B, 3), body_quat (N, B, 4) for the 3D view.
     Derived after the run: sigma (N, 6) singular values of J (descending), yoshikawa,
     condition (N,), factors (N, 3) = [sin(theta3), sin(theta5), shoulder factor] [-, -, m].
@@ -63,6 +64,7 @@ class RunBuffers:
     ok: Array
     status: Array
     damping: Array
+    damping_dir: Array
     alpha: Array
     iterations: Array
     solve_time_us: Array
@@ -86,7 +88,7 @@ class RunBuffers:
             t=z(steps), q=z((steps, 6)), qd=z((steps, 6)), qdot_cmd=z((steps, 6)),
             tool_p=z((steps, 3)), tool_quat=z((steps, 4)), target_p=z((steps, 3)), target_quat=z((steps, 4)),
             twist_cmd=z((steps, 6)), pos_error=z(steps), rot_error=z(steps), J=z((steps, 6, 6)),
-            ok=np.ones(steps, dtype=bool), status=z(steps, dtype=np.int64), damping=z(steps), alpha=np.ones(steps),
+            ok=np.ones(steps, dtype=bool), status=z(steps, dtype=np.int64), damping=z(steps), damping_dir=z((steps, 6)), alpha=np.ones(steps),
             iterations=z(steps, dtype=np.int64), solve_time_us=z(steps),
             body_p=z((steps, bodies, 3)), body_quat=z((steps, bodies, 4)),
             sigma=z((steps, 6)), yoshikawa=z(steps), condition=z(steps), factors=z((steps, 3)),

@@ -106,6 +106,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     zero6 = np.zeros(6)  # x . 0 is 0 when every x_i is finite and NaN otherwise: one call
     b_q, b_qd, b_qdot, b_tool_p, b_tool_quat, b_twist = buf.q, buf.qd, buf.qdot_cmd, buf.tool_p, buf.tool_quat, buf.twist_cmd
     b_J, b_ok, b_status, b_damping, b_alpha, b_iter = buf.J, buf.ok, buf.status, buf.damping, buf.alpha, buf.iterations
+    b_damping_dir = buf.damping_dir
     b_time, b_body_p, b_body_quat = buf.solve_time_us, buf.body_p, buf.body_quat
     tool_quat, e = law.quat, law.e
     solve, twist, sense, act = solver_obj.solve, law.twist, arm.sense, arm.act
@@ -136,6 +137,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
             b_ok[k] = res.ok
             b_status[k] = res.status
             b_damping[k] = res.damping
+            b_damping_dir[k] = res.damping_dir
             b_alpha[k] = res.alpha
             b_iter[k] = res.iterations
             b_time[k] = elapsed

@@ -55,3 +55,16 @@ def test_circle_meets_no_singularity(run_scenario):
     _, _, s = run_scenario("circle", "dls")
     assert s["singularities"] == []
     assert s["sigma_min_min"] > 0.1
+
+
+@pytest.mark.parametrize("solver", ["filtered", "dls-sigma", "sdls"])
+def test_damping_is_recorded_per_direction_and_only_near_the_singularity(run_scenario, solver):
+    _, buf, s = run_scenario("wrist_singularity", solver)
+    n = buf.n
+    np.testing.assert_allclose(buf.damping[:n], buf.damping_dir[:n].max(axis=1), rtol=0, atol=1e-12)
+    assert buf.damping[:n].max() > 0.0
+    # The damping peaks inside the singular stretch, well above its value at the start.
+    ev = s["singularities"][0]
+    t_peak = buf.t[int(np.argmax(buf.damping[:n]))]
+    assert ev["t_enter"] - 0.25 <= t_peak <= ev["t_exit"] + 0.25
+    assert buf.damping[0] < 0.7 * buf.damping[:n].max()
