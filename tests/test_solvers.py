@@ -296,7 +296,7 @@ def test_approach_gradient_decides_toward(rng: np.random.Generator) -> None:
     for _ in range(5):
         v = rng.normal(size=6)
         vw = v.copy()
-        safety.slow(J, vw, SVD(), SolverResult())
+        safety.slow(J, safety.w[:, None] * J, vw, SVD(), SolverResult())
         m = safety.m
         qdot = np.linalg.solve(J, v)
         h = 1e-7

@@ -22,9 +22,9 @@ from scipy.linalg import lapack
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
-from .dls import damped_solve
+from .dls import DampedSolve
 from .inverse import lu_solve
-from .linalg import damped_factors
+from .linalg import DampedFactors
 from .registry import register
 
 
@@ -44,18 +44,19 @@ class DLSManipulability(ClosedForm):
     def __init__(self, params: ManipulabilityParams, context: Context) -> None:
         super().__init__(params, context)
         self.lmax, self.w0 = params.lambda_max, params.w0
-        self._A = np.empty((6, 6))
+        self._damped = DampedSolve()
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
-        lu, _, info = lapack.dgetrf(Jw)
+        factors = lapack.dgetrf(Jw)  # |det J_w| from its LU, which the exact solve then reuses
+        lu, _, info = factors
         w = abs(float(np.prod(np.diag(lu)))) if info == 0 else 0.0
         lam = manipulability_damping(w, self.lmax, self.w0)
         r.set_damping(lam)
-        if lam == 0.0 and lu_solve(Jw, vw, 1e-14, r.qdot):
+        if lam == 0.0 and lu_solve(Jw, vw, 1e-14, r.qdot, factors):
             return
         if lam == 0.0:  # w >= w0 > 0 yet numerically singular: cannot happen for sane w0
             r.ok, r.status = False, Status.SINGULAR
-        damped_solve(Jw, vw, lam, self._A, r.qdot)
+        self._damped(Jw, vw, lam, r.qdot)
 
 
 @dataclass(frozen=True)
@@ -75,11 +76,11 @@ class DLSSigma(ClosedForm):
         super().__init__(params, context)
         self.lmax, self.eps = params.lambda_max, params.epsilon
         self._lam = np.zeros(6)
-        self._f = np.zeros(6)
+        self._factors = DampedFactors()
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         svd = self.svd.compute(Jw)
         lam = sigma_damping(float(svd.s[5]), self.lmax, self.eps)
         r.set_damping(lam)
         self._lam[:] = lam
-        svd.solve(damped_factors(svd.s, self._lam, self._f), vw, r.qdot)
+        svd.solve(self._factors(svd.s, self._lam), vw, r.qdot)

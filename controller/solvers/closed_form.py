@@ -38,6 +38,10 @@ class ClosedForm:
     def __init__(self, params: ClosedFormParams, context: Context) -> None:
         self.params = params
         self.w = weight_vector(params)
+        # Unit weights (the default) leave J and v as they are (1.0 * x is x exactly): then J_w
+        # is J itself and the two multiplies are skipped. Otherwise w[:, None] is made once.
+        self.unweighted = bool(np.all(self.w == 1.0))
+        self._w_col = self.w[:, None]
         self.safety = Safety(params, context, self.w)
         self.svd = SVD()
         self.result = SolverResult()
@@ -47,17 +51,25 @@ class ClosedForm:
     def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
         r = self.result
         r.ok, r.status, r.alpha, r.has_sigma = True, Status.OK, 1.0, False
-        self.svd.reset()
-        np.multiply(J, self.w[:, None], out=self.Jw)
-        np.multiply(v, self.w, out=self.vw)
-        if self.safety.approach:
-            self.safety.slow(J, self.vw, self.svd, r)
-        self._core(self.Jw, self.vw, r)
-        if self.svd.valid:
-            r.sigma[:] = self.svd.s
+        svd, safety = self.svd, self.safety
+        svd.reset()
+        if self.unweighted:
+            Jw, vw = J, v
+            if safety.approach:  # it edits v_w in place: work on our copy, never the caller's v
+                vw = self.vw
+                vw[:] = v
+        else:
+            Jw, vw = self.Jw, self.vw
+            np.multiply(J, self._w_col, out=Jw)
+            np.multiply(v, self.w, out=vw)
+        if safety.approach:
+            safety.slow(J, Jw, vw, svd, r)
+        self._core(Jw, vw, r)
+        if svd.valid:
+            r.sigma[:] = svd.s
             r.has_sigma = True
-        if self.safety.uniform and r.ok:
-            self.safety.cap(r)
+        if safety.uniform and r.ok:
+            safety.cap(r)
         return r
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:

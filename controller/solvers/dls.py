@@ -19,23 +19,38 @@ from .closed_form import ClosedForm, DampedParams
 from .registry import register
 
 
-
 @dataclass(frozen=True)
 class DLSParams(DampedParams):
     damping: float = param(0.05, "m", "lambda, fixed damping", minimum=0.0)
 
 
-def damped_solve(J: Array, v: Array, lam: float, A: Array, out: Array) -> Array:
-    """out (6,) = J^T (J J^T + lam^2 I)^-1 v, using the scratch matrix A (6, 6)."""
-    np.dot(J, J.T, out=A)
-    A.flat[:: A.shape[0] + 1] += lam * lam
-    c, info = lapack.dpotrf(A, lower=False)
-    if info == 0:
-        y, info = lapack.dpotrs(c, v, lower=False)
-    if info != 0:  # J J^T singular and no damping: fall back to least squares
-        y = np.linalg.lstsq(A, v, rcond=None)[0]
-    np.dot(J.T, y, out=out)
-    return out
+class DampedSolve:
+    """out (6,) = J^T (J J^T + lam^2 I)^-1 v, with its scratch made once.
+
+    The per-step cost is five small calls (J J^T, the diagonal, Cholesky, its solve, J^T y):
+    the diagonal is a strided view made here (`A.flat[::7] += x` builds an iterator and a
+    temporary each call), and LAPACK factors A and solves into y in place (A is symmetric,
+    so its Fortran-ordered view A.T is the same matrix and f2py needs no copy)."""
+
+    def __init__(self) -> None:
+        self.A = np.empty((6, 6))
+        self._diag = self.A.reshape(-1)[::7]
+        self._y = np.empty(6)
+
+    def __call__(self, J: Array, v: Array, lam: float, out: Array) -> Array:
+        A, y = self.A, self._y
+        np.dot(J, J.T, out=A)
+        np.add(self._diag, lam * lam, out=self._diag)
+        c, info = lapack.dpotrf(A.T, lower=False, overwrite_a=True)
+        if info == 0:
+            y[:] = v
+            y, info = lapack.dpotrs(c, y, lower=False, overwrite_b=True)
+        if info != 0:  # J J^T singular and no damping: least squares (A was overwritten: rebuild)
+            np.dot(J, J.T, out=A)
+            np.add(self._diag, lam * lam, out=self._diag)
+            y = np.linalg.lstsq(A, v, rcond=None)[0]
+        np.dot(J.T, y, out=out)
+        return out
 
 
 @register("dls", DLSParams, "damped least squares with fixed damping lambda")
@@ -43,8 +58,8 @@ class DLS(ClosedForm):
     def __init__(self, params: DLSParams, context: Context) -> None:
         super().__init__(params, context)
         self.lam = params.damping
-        self._A = np.empty((6, 6))
+        self._solve = DampedSolve()
+        self.result.set_damping(self.lam)  # constant: recorded once, not per step
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
-        damped_solve(Jw, vw, self.lam, self._A, r.qdot)
-        r.set_damping(self.lam)
+        self._solve(Jw, vw, self.lam, r.qdot)

@@ -18,7 +18,7 @@ import numpy as np
 from ..rotations import Array
 from .base import Context, SolverResult, param
 from .closed_form import ClosedForm, DampedParams
-from .linalg import damped_factors
+from .linalg import DampedFactors
 from .registry import register
 
 
@@ -45,10 +45,10 @@ class Filtered(ClosedForm):
     def __init__(self, params: FilteredParams, context: Context) -> None:
         super().__init__(params, context)
         self.lmax, self.eps = params.lambda_max, params.epsilon
-        self._f = np.zeros(6)
+        self._factors = DampedFactors()
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         svd = self.svd.compute(Jw)
         lam = filtered_damping(svd.s, self.lmax, self.eps, r.damping_dir)
         r.damping = float(lam.max())
-        svd.solve(damped_factors(svd.s, lam, self._f), vw, r.qdot)
+        svd.solve(self._factors(svd.s, lam), vw, r.qdot)

@@ -20,12 +20,16 @@ class InverseParams(ClosedFormParams):
                              "which J counts as numerically singular", positive=True)
 
 
-def lu_solve(J: Array, v: Array, rcond_min: float, out: Array) -> bool:
-    """out = J^-1 v; False (out untouched) when J is numerically singular."""
-    lu, piv, info = lapack.dgetrf(J)
+def lu_solve(J: Array, v: Array, rcond_min: float, out: Array,
+             factors: tuple[Array, Array, int] | None = None) -> bool:
+    """out = J^-1 v; False (out untouched) when J is numerically singular. `factors` is
+    `lapack.dgetrf(J)` when the caller already has it (it is not recomputed)."""
+    lu, piv, info = lapack.dgetrf(J) if factors is None else factors
     rcond = 0.0
     if info == 0:
-        rcond, _ = lapack.dgecon(lu, np.abs(J).sum(axis=0).max(), norm="1")
+        # The 1-norm of J (largest column sum of |J|): LAPACK's dlange sums in the same order
+        # as np.abs(J).sum(axis=0).max() and allocates nothing in Python.
+        rcond, _ = lapack.dgecon(lu, lapack.dlange("1", J), norm="1")
     if info != 0 or not rcond >= rcond_min:
         return False
     x, _ = lapack.dgetrs(lu, piv, v)
@@ -38,9 +42,9 @@ class Inverse(ClosedForm):
     def __init__(self, params: InverseParams, context: Context) -> None:
         super().__init__(params, context)
         self.rcond_min = params.rcond_min
+        self.result.set_damping(0.0)  # never damped: recorded once, not per step
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
-        r.set_damping(0.0)
         if not lu_solve(Jw, vw, self.rcond_min, r.qdot):
             r.qdot[:] = 0.0
             r.ok, r.status = False, Status.SINGULAR

@@ -4,12 +4,18 @@ damped solve, and the derivative of the geometric Jacobian with respect to the j
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..rotations import Array
 
 
 class SVD:
-    """J_w = U diag(s) V^T, computed at most once per step (`reset` at the step's start)."""
+    """J_w = U diag(s) V^T, computed at most once per step (`reset` at the step's start).
+
+    LAPACK's dgesdd is called directly: it is what `np.linalg.svd` runs (same factors, bit for
+    bit) without its Python wrapper, which costs about as much again as the factorisation.
+    Its Fortran-ordered factors are copied into the C-ordered U, s, Vt made once, so that the
+    products below keep the memory layout (and so the rounding) they always had."""
 
     def __init__(self) -> None:
         self.U = np.zeros((6, 6))
@@ -23,7 +29,9 @@ class SVD:
 
     def compute(self, Jw: Array) -> SVD:
         if not self.valid:
-            U, s, Vt = np.linalg.svd(Jw)
+            U, s, Vt, info = lapack.dgesdd(Jw)
+            if info != 0:  # no convergence or a NaN: numpy raises LinAlgError, as before
+                U, s, Vt = np.linalg.svd(Jw)
             self.U[:], self.s[:], self.Vt[:] = U, s, Vt
             self.valid = True
         return self
@@ -37,12 +45,25 @@ class SVD:
         return out
 
 
-def damped_factors(s: Array, lam: Array, out: Array) -> Array:
-    """out_i = s_i / (s_i^2 + lam_i^2), and 0 where both are 0 (the pseudo-inverse's choice)."""
-    den = s * s + lam * lam
-    np.divide(s, den, out=out, where=den > 0)
-    out[den <= 0] = 0.0
-    return out
+class DampedFactors:
+    """f_i = s_i / (s_i^2 + lam_i^2), and 0 where both are 0 (the pseudo-inverse's choice),
+    into scratch made once."""
+
+    def __init__(self) -> None:
+        self.f = np.zeros(6)
+        self._den = np.zeros(6)
+        self._t = np.zeros(6)
+        self._pos = np.zeros(6, bool)
+
+    def __call__(self, s: Array, lam: Array) -> Array:
+        den, t, f = self._den, self._t, self.f
+        np.multiply(s, s, out=den)
+        np.multiply(lam, lam, out=t)
+        den += t
+        np.greater(den, 0.0, out=self._pos)
+        f.fill(0.0)
+        np.divide(s, den, out=f, where=self._pos)
+        return f
 
 
 def jacobian_derivative(J: Array) -> Array:

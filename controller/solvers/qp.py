@@ -47,7 +47,7 @@ import numpy as np
 from ..errors import UnknownNameError
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
-from .dls import damped_solve
+from .dls import DampedSolve
 from .inverse import lu_solve
 from .registry import register
 from .weights import WeightedParams, weight_vector
@@ -98,9 +98,17 @@ class QP:
         lim = context.limits
         self.dt = context.dt
         self.w = weight_vector(params)
+        self.unweighted = bool(np.all(self.w == 1.0))  # then J_w = J, v_w = v (see ClosedForm)
+        self._w_col = self.w[:, None]
         self.vmax = np.asarray(lim.velocity, float)
         self.lo = np.asarray(lim.lower, float) + params.limit_margin
         self.hi = np.asarray(lim.upper, float) - params.limit_margin
+        # The box as one (2, 6) array, rows l and u, so that each step of `bounds` is four
+        # calls on both rows at once; its per-row constants are stacked the same way.
+        self._box = np.empty((2, 6))
+        self._limits = np.stack([self.lo, self.hi])
+        self._vmax2 = np.stack([self.vmax, self.vmax])
+        self._neg_vmax2 = -self._vmax2
         self.lam2 = params.damping**2
         self.direction = params.mode == "direction"
         self.da = params.accel_limit * context.dt
@@ -109,11 +117,10 @@ class QP:
         self.qdot_prev = np.zeros(6)
         self.Jw = np.empty((6, 6))
         self.vw = np.empty(6)
-        self._A = np.empty((6, 6))
+        self._damped = DampedSolve()
         self._P = np.empty((6, 6))
+        self._P_diag = self._P.reshape(-1)[::7]  # a view made once (see DampedSolve)
         self._g = np.empty(6)
-        self._l = np.empty(6)
-        self._u = np.empty(6)
         self._t = np.empty(6)
         self._x = np.empty(6)
         self._osqp = None
@@ -129,6 +136,7 @@ class QP:
         self._rows = pattern.indices.copy()
         self._cols = np.repeat(np.arange(6), np.diff(pattern.indptr))
         self._Px = np.empty(len(self._rows))
+        self._P_index = self._rows * 6 + self._cols  # where OSQP's upper-triangle values sit in P.ravel()
         P0 = sp.csc_matrix((np.triu(np.eye(6))[self._rows, self._cols], pattern.indices, pattern.indptr), shape=(6, 6))
         self._osqp = osqp.OSQP()
         self._osqp.setup(P0, np.zeros(6), sp.identity(6, format="csc"), -self.vmax, self.vmax,
@@ -137,13 +145,13 @@ class QP:
 
     def bounds(self, q: Array) -> tuple[Array, Array]:
         """The box (l, u) (6,) each [rad/s] for joint positions q; views of internal arrays."""
-        l, u, t = self._l, self._u, self._t
-        np.subtract(self.lo, q, out=l)
-        l *= self.p.limit_gain
-        np.clip(l, -self.vmax, self.vmax, out=l)
-        np.subtract(self.hi, q, out=u)
-        u *= self.p.limit_gain
-        np.clip(u, -self.vmax, self.vmax, out=u)
+        box, t = self._box, self._t
+        l, u = box  # views of the two rows
+        np.subtract(self._limits, q, out=box)
+        box *= self.p.limit_gain
+        # clip to [-qdot_max, qdot_max] (np.clip's Python wrapper costs more than these two)
+        np.maximum(box, self._neg_vmax2, out=box)
+        np.minimum(box, self._vmax2, out=box)
         if self.da > 0.0:
             # l = max(l0, min(qp - da, u0)), u = min(u0, max(qp + da, l0)), in this order
             np.subtract(self.qdot_prev, self.da, out=t)
@@ -157,33 +165,46 @@ class QP:
     def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
         r = self.result
         r.ok, r.status, r.alpha, r.iterations, r.backend_time_us = True, Status.OK, 1.0, 0, 0.0
-        np.multiply(J, self.w[:, None], out=self.Jw)
-        np.multiply(v, self.w, out=self.vw)
+        if self.unweighted:
+            Jw, vw = J, v
+        else:
+            Jw, vw = self.Jw, self.vw
+            np.multiply(J, self._w_col, out=Jw)
+            np.multiply(v, self.w, out=vw)
         l, u = self.bounds(q)
         x = r.qdot
         if self.direction:
-            alpha = max_alpha(self._x, l, u) if lu_solve(self.Jw, self.vw, 1e-12, self._x) else -1.0
+            alpha = max_alpha(self._x, l, u) if lu_solve(Jw, vw, 1e-12, self._x) else -1.0
             r.alpha = max(alpha, 0.0)
             if alpha >= self.p.alpha_min:
                 np.multiply(self._x, alpha, out=x)
+                inside = False  # alpha x meets a bound up to rounding: clipped below
             else:
-                self._least_squares(r, l, u)
+                inside = self._least_squares(Jw, vw, r, l, u)
                 if r.ok:
                     r.status = Status.DAMPED
         else:
-            self._least_squares(r, l, u)
-        np.clip(x, l, u, out=x)
-        self.qdot_prev[:] = x
+            inside = self._least_squares(Jw, vw, r, l, u)
+        if not inside:  # clipping a point already inside the box changes nothing: skipped
+            np.maximum(x, l, out=x)
+            np.minimum(x, u, out=x)
+        if self.da > 0.0:  # only the acceleration window reads the previous command
+            self.qdot_prev[:] = x
         return r
 
-    def _least_squares(self, r: SolverResult, l: Array, u: Array) -> None:
+    def _least_squares(self, Jw: Array, vw: Array, r: SolverResult, l: Array, u: Array) -> bool:
+        """Writes r.qdot; True when it is the damped solution, found inside the box."""
         x = r.qdot
-        damped_solve(self.Jw, self.vw, self.p.damping, self._A, x)
-        if np.all(x >= l) and np.all(x <= u):
-            return
-        np.dot(self.Jw.T, self.Jw, out=self._P)
-        self._P.flat[::7] += self.lam2
-        np.dot(self.Jw.T, self.vw, out=self._g)
+        self._damped(Jw, vw, self.p.damping, x)
+        # l <= x <= u as the signs of x - l and u - x (exact: a float difference is 0 only for
+        # equal numbers, and NaN fails both), the minimum taken over a Python list, which is
+        # several times cheaper than a numpy reduction over six numbers.
+        t = self._t
+        if min(np.subtract(x, l, out=t).tolist()) >= 0.0 and min(np.subtract(u, x, out=t).tolist()) >= 0.0:
+            return True
+        np.dot(Jw.T, Jw, out=self._P)
+        np.add(self._P_diag, self.lam2, out=self._P_diag)
+        np.dot(Jw.T, vw, out=self._g)
         self._g *= -1.0
         t0 = time.perf_counter()
         try:
@@ -196,12 +217,15 @@ class QP:
             r.ok, r.status = False, Status.FALLBACK
         else:
             x[:] = sol
+        return False
 
     def _solve_box(self, l: Array, u: Array) -> Array | None:
         if self._osqp is not None:
-            np.take(self._P.ravel(), self._rows * 6 + self._cols, out=self._Px)
+            np.take(self._P.ravel(), self._P_index, out=self._Px)
             self._osqp.update(Px=self._Px, q=self._g, l=l, u=u)
-            res = self._osqp.solve()
+            # A failed solve is reported by its status (handled by the caller), not raised;
+            # said explicitly, as osqp warns on every call that leaves the default.
+            res = self._osqp.solve(raise_error=False)
             self.result.iterations = int(res.info.iter)
             if res.info.status_val not in (1, 2):  # solved, solved inaccurate
                 return None

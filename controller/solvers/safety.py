@@ -59,13 +59,18 @@ class Safety:
         self.approach = p.approach == "on"
         self.c_slow, self.c_stop = p.cond_slow, p.cond_stop
         self.vmax = np.asarray(context.limits.velocity, float)
+        self._neg_vmax = -self.vmax
+        # Equal limits (the common case): the fastest joint is the largest |qdot_i|, no divide.
+        self._vmax_uniform = float(self.vmax[0]) if np.all(self.vmax == self.vmax[0]) else 0.0
+        self._t = np.zeros(6)
         self.w = weights
         self.m = np.zeros(6)
         self._g = np.zeros(6)
 
-    def slow(self, J: Array, vw: Array, svd: SVD, r: SolverResult) -> None:
-        """Approach scaling of vw (6,) in place; J the unweighted Jacobian, svd that of W J."""
-        svd.compute(self.w[:, None] * J)
+    def slow(self, J: Array, Jw: Array, vw: Array, svd: SVD, r: SolverResult) -> None:
+        """Approach scaling of vw (6,) in place; J the unweighted Jacobian, Jw = W J, svd its SVD
+        (computed here unless already this step)."""
+        svd.compute(Jw)
         s = svd.s
         kappa = s[0] / s[5] if s[5] > 0 else np.inf
         if kappa <= self.c_slow:
@@ -92,10 +97,15 @@ class Safety:
 
     def cap(self, r: SolverResult) -> None:
         """Uniform scaling of r.qdot to the joint speed limits."""
-        ratio = float(np.max(np.abs(r.qdot) / self.vmax))
+        # ratio = max_i |qdot_i| / limit_i, taken over a Python list: a numpy reduction over six
+        # numbers costs several times more. Dividing by one positive limit commutes with the max.
+        if self._vmax_uniform:
+            ratio = max(map(abs, r.qdot.tolist())) / self._vmax_uniform
+        else:
+            ratio = max(map(abs, np.divide(r.qdot, self.vmax, out=self._t).tolist()))
         if ratio > 1.0:
             r.qdot /= ratio
-            np.clip(r.qdot, -self.vmax, self.vmax, out=r.qdot)  # rounding: the cap holds exactly
+            np.clip(r.qdot, self._neg_vmax, self.vmax, out=r.qdot)  # rounding: the cap holds exactly
             r.alpha /= ratio
             if r.status == Status.OK or r.status == Status.SLOWED:
                 r.status = Status.SCALED
