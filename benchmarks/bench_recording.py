@@ -1,9 +1,12 @@
 """What recording costs: `rrc run` with a recording vs `--no-record`, in process.
 
 For each scenario, REPS times, interleaved: the run alone (sim.run + metrics.summary, what
-`--no-record` does) and the run followed by recording.write. Prints the medians of wall time
-and of process CPU time (all threads: rerun encodes and writes on its own threads) and their
-ratios (target: at most 1.15). CPU time is the steadier number on a shared machine.
+`--no-record` does); the run followed by recording.write (sequential); and the run as `rrc run`
+records it, `Recorder.begin` before and `finish` after (the fixed part overlapped with the
+run on a background thread). Prints the medians of wall time and of process CPU time (all
+threads: rerun encodes and writes on its own threads) and the ratios to the run alone
+(target: at most 1.15). Overlap lowers wall time, never CPU time; CPU time is the steadier
+number on a shared machine.
 `import rerun` is a one-off cost of the process, not of the recording's size; it is measured
 once and printed separately.
 
@@ -37,28 +40,38 @@ def main() -> int:
     t_import = time.perf_counter() - t0
     print(f"import rerun + controller.recording: {t_import * 1e3:.0f} ms (once per process)")
     out = Path(tempfile.mkdtemp()) / "bench.rrd"
-    print(f"{'scenario':<22}{'steps':>7}{'run [ms]':>10}{'write [ms]':>12}{'ratio':>7}"
-          f"{'run cpu [ms]':>14}{'write cpu [ms]':>16}{'cpu ratio':>11}")
-    worst = 0.0
+    print(f"{'scenario':<20}{'steps':>6}{'run [ms]':>10}{'+write [ms]':>12}{'ratio':>7}{'overlap':>9}"
+          f"{'run cpu':>9}{'+write cpu':>11}{'ratio':>7}{'overlap':>9}")
+    worst = {"wall": 0.0, "cpu": 0.0, "wall overlapped": 0.0, "cpu overlapped": 0.0}
     for name in args.scenarios:
         scn = scenario.load(name)
-        plain, writes, plain_cpu, writes_cpu = [], [], [], []
+        m: dict[str, list[float]] = {k: [] for k in ("plain", "write", "over", "plain_c", "write_c", "over_c")}
         for rep in range(args.reps):
             t, c = time.perf_counter(), time.process_time()
             info, buf = sim.run(scn)
             summ = metrics.summary(info, buf)
-            plain.append(time.perf_counter() - t)
-            plain_cpu.append(time.process_time() - c)
+            m["plain"].append(time.perf_counter() - t)
+            m["plain_c"].append(time.process_time() - c)
             t, c = time.perf_counter(), time.process_time()
             recording.write(out, info, buf, summ)
-            writes.append(time.perf_counter() - t)
-            writes_cpu.append(time.process_time() - c)
-        mp, mw = statistics.median(plain), statistics.median(writes)
-        cp, cw = statistics.median(plain_cpu), statistics.median(writes_cpu)
-        worst = max(worst, 1 + cw / cp)
-        print(f"{name:<22}{buf.n:>7}{mp * 1e3:>10.1f}{mw * 1e3:>12.1f}{1 + mw / mp:>7.3f}"
-              f"{cp * 1e3:>14.1f}{cw * 1e3:>16.1f}{1 + cw / cp:>11.3f}")
-    print(f"worst cpu ratio {worst:.3f} (target <= 1.15): {'OK' if worst <= 1.15 else 'OVER'}")
+            m["write"].append(time.perf_counter() - t)
+            m["write_c"].append(time.process_time() - c)
+            t, c = time.perf_counter(), time.process_time()
+            rec = recording.Recorder.begin(out)
+            info, buf = sim.run(scn)
+            summ = metrics.summary(info, buf)
+            rec.finish(info, buf, summ)
+            m["over"].append(time.perf_counter() - t)
+            m["over_c"].append(time.process_time() - c)
+        med = {k: statistics.median(v) for k, v in m.items()}
+        r = {"wall": 1 + med["write"] / med["plain"], "cpu": 1 + med["write_c"] / med["plain_c"],
+             "wall overlapped": med["over"] / med["plain"], "cpu overlapped": med["over_c"] / med["plain_c"]}
+        worst = {k: max(worst[k], r[k]) for k in worst}
+        print(f"{name:<20}{buf.n:>6}{med['plain'] * 1e3:>10.1f}{med['write'] * 1e3:>12.1f}{r['wall']:>7.3f}"
+              f"{r['wall overlapped']:>9.3f}{med['plain_c'] * 1e3:>9.1f}{med['write_c'] * 1e3:>11.1f}{r['cpu']:>7.3f}"
+              f"{r['cpu overlapped']:>9.3f}")
+    for k, v in worst.items():
+        print(f"worst {k} ratio {v:.3f} (target <= 1.15): {'OK' if v <= 1.15 else 'OVER'}")
     out.unlink(missing_ok=True)
     return 0
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import uuid
 import warnings
 from dataclasses import asdict, dataclass
@@ -265,40 +266,151 @@ def _continuous_sign(u: Array) -> Array:
 def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, Any], arm: Any = None) -> Path:
     """Write the run (complete or not: `info.completed`, `info.stop_reason`) to `path`,
     atomically: a file under the final name is always whole. `arm` is accepted for
-    compatibility and unused (the geometry comes from the bundled model)."""
+    compatibility and unused (the geometry comes from the bundled model). The same as
+    `Recorder.begin(path, background=False).finish(info, buf, summary)`."""
+    return Recorder.begin(path, background=False).finish(info, buf, summary)
+
+
+def preload() -> None:
+    """Start importing rerun on a background thread (a no-op if it is imported): the import
+    (~0.5 s) then overlaps with what the process does meanwhile."""
+    import sys
+
+    if "rerun" not in sys.modules:
+        threading.Thread(target=_import_rerun, name="rrc-import-rerun", daemon=True).start()
+
+
+def _import_rerun() -> None:
+    try:
+        import rerun  # noqa: F401
+    except Exception:  # noqa: BLE001 - the error shows again where rerun is used
+        pass
+
+
+class Recorder:
+    """A recording written in two halves around the run, so that its fixed cost overlaps with it.
+
+    `begin(path)`, before the run, starts a background thread that imports rerun, opens the
+    stream to a temporary file beside `path`, stores the blueprint, and logs everything that
+    does not depend on the run (the static geometry, the glyph and series styles). `finish(info,
+    buf, summary)`, after the run, waits for that thread, sends the per-step columns, the
+    properties, events and end marker, closes the file and renames it to `path`. `abort()`
+    discards it (no file is left). With `background=False` the first half runs in `begin`.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex[:8]}.partial")
+        self._rec: Any = None
+        self._error: BaseException | None = None
+        self._thread: threading.Thread | None = None
+        self._done = False
+
+    @classmethod
+    def begin(cls, path: str | Path, *, background: bool = True) -> "Recorder":
+        r = cls(path)
+        if background:
+            r._thread = threading.Thread(target=r._open, name="rrc-recording-begin", daemon=True)
+            r._thread.start()
+        else:
+            r._open()
+        return r
+
+    def _open(self) -> None:
+        try:
+            import rerun as rr
+
+            rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), send_properties=True)
+            self._rec = rec
+            rec.save(self.tmp, default_blueprint=blueprint())
+            for entity, archetypes in _static_logs():
+                rec.log(entity, *archetypes, static=True)
+        except BaseException as exc:  # noqa: BLE001 - re-raised by finish()
+            self._error = exc
+
+    def _join(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def finish(self, info: RunInfo, buf: RunBuffers, summary: dict[str, Any]) -> Path:
+        """Write the run to the file begun, and rename it to `path`; returns `path`."""
+        import rerun as rr
+
+        try:
+            self._join()
+            if self._error is not None:
+                raise RecordingError(f"{self.path}: could not start the recording: {self._error}") from self._error
+            rec = self._rec
+            rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
+            _properties(rec, info, summary)
+            n = buf.n
+            times = time_columns(np.arange(n), info.control_rate_hz)
+            extra: dict[str, Array] = {"active": active_limits(buf, info)}
+            sv, U = translational_svd(buf.J[:n]) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
+            extra["sv"] = sv
+            ends = np.unique([0, max(n - 1, 0)])
+            end_times = time_columns(ends, info.control_rate_hz)
+            if n:
+                for s in SERIES:
+                    values = s.values(buf, info, extra)
+                    send_values(rec, s.entity, end_times if s.constant else times, values[ends] if s.constant else values)
+            _world(rec, buf, times, sv, U)
+            _events(rec, info, buf)
+            rec.flush()
+            rec.send_property("end", rr.AnyValues(steps=n, series=len(SERIES)))
+            rec.flush()
+            rec.disconnect()
+            self._rec = None
+            os.replace(self.tmp, self.path)
+            self._done = True
+        finally:
+            self.abort()
+        return self.path
+
+    def abort(self) -> None:
+        """Discard the recording (if `finish` has not renamed it): close the stream, remove the file."""
+        self._join()
+        if self._rec is not None:
+            try:
+                self._rec.disconnect()
+            except Exception:  # noqa: BLE001 - discarding anyway
+                pass
+            self._rec = None
+        if self.tmp.exists():
+            self.tmp.unlink()
+
+
+@lru_cache(maxsize=1)
+def _static_logs() -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    """Everything static that does not depend on the run, as (entity, archetypes), built once
+    per process: the view coordinates, floor, every geom of the model under its body, the
+    styles of the per-step glyphs and of every series."""
     import rerun as rr
 
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.partial")
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), send_properties=True)
-    try:
-        rec.save(tmp, default_blueprint=blueprint())
-        rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
-        _properties(rec, info, summary)
-        n = buf.n
-        times = time_columns(np.arange(n), info.control_rate_hz)
-        extra: dict[str, Array] = {"active": active_limits(buf, info)}
-        sv, U = translational_svd(buf.J[:n]) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
-        extra["sv"] = sv
-        ends = np.unique([0, max(n - 1, 0)])
-        end_times = time_columns(ends, info.control_rate_hz)
-        for s in SERIES:
-            values = s.values(buf, info, extra)
-            if s.constant:
-                send_series(rec, s.entity, end_times, values[ends] if n else values, s.names, s.colors)
-            else:
-                send_series(rec, s.entity, times, values, s.names, s.colors, s.step_lines)
-        _world(rec, buf, times, sv, U)
-        _events(rec, info, buf)
-        rec.flush()
-        rec.send_property("end", rr.AnyValues(steps=n, series=len(SERIES)))
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    out: list[tuple[str, tuple[Any, ...]]] = [("world", (rr.ViewCoordinates.RIGHT_HAND_Z_UP,))]
+    out += floor_logs("world/floor")
+    m = _model()
+    for b in range(1, m.nbody):
+        base = f"world/robot/{m.body(b).name}"
+        for g in np.flatnonzero(m.geom_bodyid == b):
+            item = geom_archetypes(m, int(g))
+            if item is not None:
+                out.append((f"{base}/{m.geom(int(g)).name or f'geom_{g}'}", item))
+    out += [
+        ("world/tool", (rr.TransformAxes3D(0.1),)),
+        ("world/target", (rr.Points3D.from_fields(colors=packed([TARGET_COLOR]), radii=[0.008]),)),
+        ("world/twist", (rr.Arrows3D.from_fields(colors=packed(TWIST_COLORS), radii=[0.004, 0.004], labels=["v", "w"],
+                                                 show_labels=False),)),
+        ("world/manipulability/ellipsoid",
+         (rr.Ellipsoids3D.from_fields(colors=packed([(49, 130, 189, 90)]), fill_mode="solid"),)),
+        ("world/manipulability/rotational_ellipsoid",
+         (rr.Ellipsoids3D.from_fields(colors=packed([(117, 107, 177, 255)]), fill_mode="majorwireframe",
+                                      line_radii=[0.0015]),)),
+        ("world/manipulability/weakest", (rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.005]),)),
+    ]
+    out += [(s.entity, (series_style(s.names, s.colors, s.step_lines),)) for s in SERIES]
+    return tuple(out)
 
 
 def time_columns(steps: Array, rate_hz: float) -> list[Any]:
@@ -310,16 +422,27 @@ def time_columns(steps: Array, rate_hz: float) -> list[Any]:
     return [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * (1.0 / rate_hz))]
 
 
-def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: list[str], colors: list[Any],
-                step_lines: bool = False) -> None:
-    """One static SeriesLines (names, colours) and one columnar send of values (n, k)."""
+def series_style(names: list[str], colors: list[Any], step_lines: bool = False) -> Any:
+    """The static SeriesLines of a series entity: names and colours (step lines for counts)."""
     import rerun as rr
 
-    style = rr.SeriesLines(names=names, colors=packed(colors), interpolation_mode="StepAfter" if step_lines else None)
-    rec.log(entity, style, static=True)
+    return rr.SeriesLines(names=names, colors=packed(colors), interpolation_mode="StepAfter" if step_lines else None)
+
+
+def send_values(rec: Any, entity: str, times: list[Any], values: Array) -> None:
+    """One columnar send of values (n, k) as Scalars."""
+    import rerun as rr
+
     if len(values):
         cols = rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64))
         rec.send_columns(entity, indexes=times, columns=cols)
+
+
+def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: list[str], colors: list[Any],
+                step_lines: bool = False) -> None:
+    """One static SeriesLines (names, colours) and one columnar send of values (n, k)."""
+    rec.log(entity, series_style(names, colors, step_lines), static=True)
+    send_values(rec, entity, times, values)
 
 
 def _properties(rec: Any, info: RunInfo, summary: dict[str, Any]) -> None:
@@ -364,36 +487,21 @@ def _model() -> Any:
 
 
 def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> None:
+    """The run's 3D data (the static geometry and glyph styles are in `_static_logs`)."""
     import rerun as rr
 
     n = buf.n
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    floor(rec, "world/floor")
-    m = _model()
     for i, name in enumerate(buf.body_names):
-        base = f"world/robot/{name}"
-        b = m.body(name).id
-        for g in np.flatnonzero(m.geom_bodyid == b):
-            geom(rec, f"{base}/{m.geom(int(g)).name or f'geom_{g}'}", m, int(g))
         if not n:
             continue
+        base = f"world/robot/{name}"
         bp, bq = buf.body_p[:n, i], buf.body_quat[:n, i][:, [1, 2, 3, 0]]
         if np.array_equal(bp.min(axis=0), bp.max(axis=0)) and np.array_equal(bq.min(axis=0), bq.max(axis=0)):
             rec.log(base, rr.Transform3D(translation=bp[0], quaternion=bq[0]), static=True)  # a body that never moves
         else:
             rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(translation=bp, quaternion=bq))
-    rec.log("world/tool", rr.TransformAxes3D(0.1), static=True)
     rec.log("world/target_path", rr.LineStrips3D([buf.target_p[:n]], colors=packed([TARGET_COLOR]), radii=0.002), static=True)
     rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=packed([TOOL_COLOR]), radii=0.002), static=True)
-    rec.log("world/target", rr.Points3D.from_fields(colors=packed([TARGET_COLOR]), radii=[0.008]), static=True)
-    rec.log("world/twist", rr.Arrows3D.from_fields(colors=packed(TWIST_COLORS), radii=[0.004, 0.004],
-                                                  labels=["v", "w"], show_labels=False), static=True)
-    rec.log("world/manipulability/ellipsoid",
-            rr.Ellipsoids3D.from_fields(colors=packed([(49, 130, 189, 90)]), fill_mode="solid"), static=True)
-    rec.log("world/manipulability/rotational_ellipsoid",
-            rr.Ellipsoids3D.from_fields(colors=packed([(117, 107, 177, 255)]), fill_mode="majorwireframe",
-                                        line_radii=[0.0015]), static=True)
-    rec.log("world/manipulability/weakest", rr.Arrows3D.from_fields(colors=packed([(214, 39, 40)]), radii=[0.005]), static=True)
     if not n:
         return
     p = buf.tool_p[:n]
@@ -417,13 +525,20 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
 
 def floor(rec: Any, entity: str, half: float = 1.0, spacing: float = 0.25) -> None:
     """The floor (z = 0): a thin plate and grid lines."""
+    for e, archetypes in floor_logs(entity, half, spacing):
+        rec.log(e, *archetypes, static=True)
+
+
+def floor_logs(entity: str, half: float = 1.0, spacing: float = 0.25) -> list[tuple[str, tuple[Any, ...]]]:
+    """`floor` as (entity, archetypes) to log static."""
     import rerun as rr
 
-    rec.log(f"{entity}/plate", rr.Boxes3D(half_sizes=[[half, half, 0.001]], centers=[[0, 0, -0.0011]],
-                                         colors=packed([(45, 52, 62)]), fill_mode="solid"), static=True)
+    plate = rr.Boxes3D(half_sizes=[[half, half, 0.001]], centers=[[0, 0, -0.0011]], colors=packed([(45, 52, 62)]),
+                       fill_mode="solid")
     ticks = np.arange(-half, half + 1e-9, spacing)
     lines = [[[x, -half, 0.0], [x, half, 0.0]] for x in ticks] + [[[-half, y, 0.0], [half, y, 0.0]] for y in ticks]
-    rec.log(f"{entity}/grid", rr.LineStrips3D(lines, colors=packed([(170, 180, 190)]), radii=0.001), static=True)
+    grid = rr.LineStrips3D(lines, colors=packed([(170, 180, 190)]), radii=0.001)
+    return [(f"{entity}/plate", (plate,)), (f"{entity}/grid", (grid,))]
 
 
 def _rgba(m: Any, g: int) -> Array:
@@ -434,13 +549,21 @@ def _rgba(m: Any, g: int) -> Array:
 
 def geom(rec: Any, entity: str, m: Any, g: int) -> None:
     """Geom g of model m as the matching Rerun primitive at its pose in its body, logged static."""
+    item = geom_archetypes(m, g)
+    if item is not None:
+        rec.log(entity, *item, static=True)
+
+
+def geom_archetypes(m: Any, g: int) -> tuple[Any, Any] | None:
+    """Geom g of model m as (its pose in its body, the matching Rerun primitive); None for an
+    invisible or unsupported geom."""
     import rerun as rr
 
     kind = int(m.geom_type[g])
     size = m.geom_size[g]
     color = _rgba(m, g)
     if color[3] == 0:
-        return
+        return None
     G = mujoco.mjtGeom
     if kind == G.mjGEOM_CAPSULE:  # Rerun's capsule starts at its origin and runs along +z
         prim = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=packed([color]))
@@ -462,8 +585,8 @@ def geom(rec: Any, entity: str, m: Any, g: int) -> None:
         prim = rr.Mesh3D(vertex_positions=m.mesh_vert[va:va + vn], triangle_indices=m.mesh_face[fa:fa + fn],
                          albedo_factor=color)
     else:
-        return
-    rec.log(entity, rr.Transform3D(translation=m.geom_pos[g], quaternion=m.geom_quat[g][[1, 2, 3, 0]]), prim, static=True)
+        return None
+    return rr.Transform3D(translation=m.geom_pos[g], quaternion=m.geom_quat[g][[1, 2, 3, 0]]), prim
 
 
 # ---------------------------------------------------------------- blueprint

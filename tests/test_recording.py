@@ -346,3 +346,23 @@ def test_rerun_verify_passes_on_every_file(runs, tmp_path):
     assert recording.read(files[-2])[1].n == 1
     info0, buf0, _ = recording.read(files[-1])
     assert buf0.n == 0 and not info0.completed and "injected" in info0.stop_reason
+
+
+def test_recorder_begun_before_the_run_writes_the_same_file(runs, tmp_path):
+    """Recorder.begin (background thread) before the run + finish after gives the same
+    series as write(); abort leaves no file and no temporary behind."""
+    rec = recording.Recorder.begin(tmp_path / "overlap.rrd")
+    info, buf, summ = _run()
+    path = rec.finish(info, buf, summ)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["overlap.rrd"]
+    a, b = recording.scan(path), recording.scan(runs["dls"][0])
+    assert sorted(a.values) == sorted(b.values) and a.has_blueprint and a.ended
+    for entity, v in b.values.items():
+        if entity != "solver/time_us":  # measured per step: differs run to run
+            np.testing.assert_array_equal(a.values[entity], v, err_msg=entity)
+    assert recording.from_scan(a)[2] == json.loads(json.dumps(summ))
+    res = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    dropped = recording.Recorder.begin(tmp_path / "dropped.rrd")
+    dropped.abort()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["overlap.rrd"]
