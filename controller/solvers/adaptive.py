@@ -24,7 +24,7 @@ from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
 from .dls import DampedSolve
 from .inverse import lu_solve
-from .linalg import DampedFactors
+from .linalg import damped_factors
 from .registry import register
 
 
@@ -76,11 +76,11 @@ class DLSSigma(ClosedForm):
         super().__init__(params, context)
         self.lmax, self.eps = params.lambda_max, params.epsilon
         self._lam = np.zeros(6)
-        self._factors = DampedFactors()
+        self._f = np.zeros(6)
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         svd = self.svd.compute(Jw)
         lam = sigma_damping(float(svd.s[5]), self.lmax, self.eps)
         r.set_damping(lam)
         self._lam[:] = lam
-        svd.solve(self._factors(svd.s, self._lam), vw, r.qdot)
+        svd.solve(damped_factors(svd.s, self._lam, self._f), vw, r.qdot)

@@ -27,10 +27,11 @@ class DLSParams(DampedParams):
 class DampedSolve:
     """out (6,) = J^T (J J^T + lam^2 I)^-1 v, with its scratch made once.
 
-    The per-step cost is five small calls (J J^T, the diagonal, Cholesky, its solve, J^T y):
+    The per-step cost is four small calls (J J^T, its diagonal, the Cholesky solve, J^T y):
     the diagonal is a strided view made here (`A.flat[::7] += x` builds an iterator and a
-    temporary each call), and LAPACK factors A and solves into y in place (A is symmetric,
-    so its Fortran-ordered view A.T is the same matrix and f2py needs no copy)."""
+    temporary each call), and LAPACK's dposv (dpotrf then dpotrs in one call) factors A and
+    solves into y in place (A is symmetric, so its Fortran-ordered view A.T is the same
+    matrix and f2py needs no copy)."""
 
     def __init__(self) -> None:
         self.A = np.empty((6, 6))
@@ -41,10 +42,8 @@ class DampedSolve:
         A, y = self.A, self._y
         np.dot(J, J.T, out=A)
         np.add(self._diag, lam * lam, out=self._diag)
-        c, info = lapack.dpotrf(A.T, lower=False, overwrite_a=True)
-        if info == 0:
-            y[:] = v
-            y, info = lapack.dpotrs(c, y, lower=False, overwrite_b=True)
+        y[:] = v
+        _, y, info = lapack.dposv(A.T, y, lower=False, overwrite_a=True, overwrite_b=True)
         if info != 0:  # J J^T singular and no damping: least squares (A was overwritten: rebuild)
             np.dot(J, J.T, out=A)
             np.add(self._diag, lam * lam, out=self._diag)

@@ -11,6 +11,7 @@ only the near-singular ones lose accuracy.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ import numpy as np
 from ..rotations import Array
 from .base import Context, SolverResult, param
 from .closed_form import ClosedForm, DampedParams
-from .linalg import DampedFactors
+from .linalg import damped_factors
 from .registry import register
 
 
@@ -29,13 +30,14 @@ class FilteredParams(DampedParams):
 
 
 def filtered_damping(s: Array, lambda_max: float, epsilon: float, out: Array) -> Array:
-    """Per-direction lambda_i (6,) for singular values s (6,)."""
-    np.multiply(s, 1.0 / epsilon, out=out)
-    np.square(out, out=out)
-    np.subtract(1.0, out, out=out)
-    np.maximum(out, 0.0, out=out)
-    np.sqrt(out, out=out)
-    out *= lambda_max
+    """Per-direction lambda_i (6,) for singular values s (6,). Six scalars: a Python loop
+    (same IEEE operations, same bits) is several times cheaper than numpy calls on 6-vectors."""
+    inv_eps = 1.0 / epsilon
+    lam = []
+    for si in s.tolist():
+        r = si * inv_eps
+        lam.append(math.sqrt(max(1.0 - r * r, 0.0)) * lambda_max)
+    out[:] = lam
     return out
 
 
@@ -45,10 +47,10 @@ class Filtered(ClosedForm):
     def __init__(self, params: FilteredParams, context: Context) -> None:
         super().__init__(params, context)
         self.lmax, self.eps = params.lambda_max, params.epsilon
-        self._factors = DampedFactors()
+        self._f = np.zeros(6)
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         svd = self.svd.compute(Jw)
         lam = filtered_damping(svd.s, self.lmax, self.eps, r.damping_dir)
-        r.damping = float(lam.max())
-        svd.solve(self._factors(svd.s, lam), vw, r.qdot)
+        r.damping = max(lam.tolist())
+        svd.solve(damped_factors(svd.s, lam, self._f), vw, r.qdot)

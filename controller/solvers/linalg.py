@@ -45,25 +45,17 @@ class SVD:
         return out
 
 
-class DampedFactors:
-    """f_i = s_i / (s_i^2 + lam_i^2), and 0 where both are 0 (the pseudo-inverse's choice),
-    into scratch made once."""
+def damped_factors(s: Array, lam: Array, out: Array) -> Array:
+    """out_i = s_i / (s_i^2 + lam_i^2), and 0 where both are 0 (the pseudo-inverse's choice).
 
-    def __init__(self) -> None:
-        self.f = np.zeros(6)
-        self._den = np.zeros(6)
-        self._t = np.zeros(6)
-        self._pos = np.zeros(6, bool)
-
-    def __call__(self, s: Array, lam: Array) -> Array:
-        den, t, f = self._den, self._t, self.f
-        np.multiply(s, s, out=den)
-        np.multiply(lam, lam, out=t)
-        den += t
-        np.greater(den, 0.0, out=self._pos)
-        f.fill(0.0)
-        np.divide(s, den, out=f, where=self._pos)
-        return f
+    Six scalars: a Python loop over lists costs a fraction of the five numpy calls over
+    6-vectors it replaces, and IEEE arithmetic gives the same bits either way."""
+    f = []
+    for si, li in zip(s.tolist(), lam.tolist()):
+        den = si * si + li * li
+        f.append(si / den if den > 0.0 else 0.0)
+    out[:] = f
+    return out
 
 
 def jacobian_derivative(J: Array) -> Array:

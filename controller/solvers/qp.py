@@ -106,6 +106,7 @@ class QP:
         # The box as one (2, 6) array, rows l and u, so that each step of `bounds` is four
         # calls on both rows at once; its per-row constants are stacked the same way.
         self._box = np.empty((2, 6))
+        self._l, self._u = self._box  # views of its rows, made once
         self._limits = np.stack([self.lo, self.hi])
         self._vmax2 = np.stack([self.vmax, self.vmax])
         self._neg_vmax2 = -self._vmax2
@@ -145,8 +146,7 @@ class QP:
 
     def bounds(self, q: Array) -> tuple[Array, Array]:
         """The box (l, u) (6,) each [rad/s] for joint positions q; views of internal arrays."""
-        box, t = self._box, self._t
-        l, u = box  # views of the two rows
+        box, l, u, t = self._box, self._l, self._u, self._t
         np.subtract(self._limits, q, out=box)
         box *= self.p.limit_gain
         # clip to [-qdot_max, qdot_max] (np.clip's Python wrapper costs more than these two)

@@ -72,6 +72,8 @@ class Safety:
         (computed here unless already this step)."""
         svd.compute(Jw)
         s = svd.s
+        if s[0] == 0.0:  # J_w = 0: no direction to slow (and no gradient to take)
+            return
         kappa = s[0] / s[5] if s[5] > 0 else np.inf
         if kappa <= self.c_slow:
             return

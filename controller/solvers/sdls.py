@@ -18,7 +18,6 @@ c_i/sigma_i, c_i the clamp factor of that direction (before the final clamp): la
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,33 +38,42 @@ class SDLS(ClosedForm):
     def __init__(self, params: SDLSParams, context: Context) -> None:
         super().__init__(params, context)
         self.gmax = params.gamma_max
-        self._phi = np.zeros(6)
         self._colnorm = np.zeros(6)
+        self._sq = np.zeros((6, 6))
+        self._absV = np.zeros((6, 6))
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         svd = self.svd.compute(Jw)
         s, U, Vt = svd.s, svd.U, svd.Vt
-        cn = self._colnorm
-        cn[:] = np.sqrt((Jw[:3] ** 2).sum(axis=0)) + np.sqrt((Jw[3:] ** 2).sum(axis=0))
-        q = r.qdot
-        q[:] = 0.0
-        lam = r.damping_dir
-        phi = self._phi
-        for i in range(6):
-            si = s[i]
-            if si <= 1e-12 * s[0] or si == 0.0:
-                lam[i] = s[0]  # the direction is dropped; any lambda >> sigma_i says so
-                continue
-            a = float(U[:, i] @ vw)
-            N = math.hypot(*U[:3, i]) + math.hypot(*U[3:, i])
-            M = float(np.abs(Vt[i]) @ cn) / si
-            gamma = self.gmax * min(1.0, N / M)
-            np.multiply(Vt[i], a / si, out=phi)
-            peak = float(np.abs(phi).max())
-            c = gamma / peak if peak > gamma else 1.0
-            lam[i] = si * math.sqrt(1.0 / c - 1.0)
-            q += c * phi
-        peak = float(np.abs(q).max())
-        if peak > self.gmax:
-            q *= self.gmax / peak
+        lam, q = r.damping_dir, r.qdot
+        # All six directions at once (no Python loop). Directions with sigma_i <= 1e-12 sigma_1
+        # are dropped; s is descending, so the k kept ones come first.
+        tiny = 1e-12 * float(s[0])
+        k = sum(1 for si in s.tolist() if si > tiny)
+        lam[k:] = s[0]  # a dropped direction: any lambda >> sigma_i says so
+        if k == 0:
+            q[:] = 0.0
+            r.damping = float(lam.max())
+            return
+        sq, absV, cn = self._sq, self._absV, self._colnorm
+        # |J_w[0:3, j]| + |J_w[3:6, j]|, the tool motion per unit speed of joint j
+        np.square(Jw, out=sq)
+        np.sqrt(sq[:3].sum(axis=0), out=cn)
+        cn += np.sqrt(sq[3:].sum(axis=0))
+        sk, Uk = s[:k], U[:, :k]
+        coef = np.dot(vw, Uk) / sk  # alpha_i / sigma_i: phi_i = coef_i v_i
+        np.square(Uk, out=sq[:, :k])
+        N = np.sqrt(sq[:3, :k].sum(axis=0)) + np.sqrt(sq[3:, :k].sum(axis=0))
+        np.abs(Vt, out=absV)
+        M = np.dot(absV[:k], cn) / sk
+        gamma = self.gmax * np.minimum(1.0, N / M)
+        # max_j |phi_ij| = |coef_i| max_j |v_ij|; c_i = gamma_i / peak_i where the peak is
+        # above gamma_i, else 1 (gamma_i / max(peak_i, gamma_i) is both, and never 0/0).
+        peak = np.abs(coef) * absV[:k].max(axis=1)
+        c = gamma / np.maximum(peak, gamma)
+        lam[:k] = sk * np.sqrt(1.0 / c - 1.0)
+        np.dot(c * coef, Vt[:k], out=q)
+        peak_q = max(map(abs, q.tolist()))
+        if peak_q > self.gmax:
+            q *= self.gmax / peak_q
         r.damping = float(lam.max())
