@@ -39,9 +39,9 @@ class ClosedForm:
         self.params = params
         self.w = weight_vector(params)
         # Unit weights (the default) leave J and v as they are (1.0 * x is x exactly): then J_w
-        # is J itself and the two multiplies are skipped. Otherwise w[:, None] is made once.
+        # is J itself and the two multiplies are skipped.
         self.unweighted = bool(np.all(self.w == 1.0))
-        self._w_col = self.w[:, None]
+        self._w_rows = np.repeat(self.w[:, None], 6, axis=1)  # w_i along row i: no broadcast per step
         self.safety = Safety(params, context, self.w)
         self.svd = SVD()
         self.result = SolverResult()
@@ -60,7 +60,7 @@ class ClosedForm:
                 vw[:] = v
         else:
             Jw, vw = self.Jw, self.vw
-            np.multiply(J, self._w_col, out=Jw)
+            np.multiply(J, self._w_rows, out=Jw)
             np.multiply(v, self.w, out=vw)
         if safety.approach:
             safety.slow(J, Jw, vw, svd, r)

@@ -99,15 +99,14 @@ class QP:
         self.dt = context.dt
         self.w = weight_vector(params)
         self.unweighted = bool(np.all(self.w == 1.0))  # then J_w = J, v_w = v (see ClosedForm)
-        self._w_col = self.w[:, None]
+        self._w_rows = np.repeat(self.w[:, None], 6, axis=1)  # w_i along row i: no broadcast per step
         self.vmax = np.asarray(lim.velocity, float)
         self.lo = np.asarray(lim.lower, float) + params.limit_margin
         self.hi = np.asarray(lim.upper, float) - params.limit_margin
-        # The box as one (2, 6) array, rows l and u, so that each step of `bounds` is four
-        # calls on both rows at once; its per-row constants are stacked the same way.
+        # The box as one (2, 6) array, rows l and u, so that `bounds` scales and clips both rows
+        # in one call each; the speed limits are stacked the same way.
         self._box = np.empty((2, 6))
         self._l, self._u = self._box  # views of its rows, made once
-        self._limits = np.stack([self.lo, self.hi])
         self._vmax2 = np.stack([self.vmax, self.vmax])
         self._neg_vmax2 = -self._vmax2
         self.lam2 = params.damping**2
@@ -147,7 +146,8 @@ class QP:
     def bounds(self, q: Array) -> tuple[Array, Array]:
         """The box (l, u) (6,) each [rad/s] for joint positions q; views of internal arrays."""
         box, l, u, t = self._box, self._l, self._u, self._t
-        np.subtract(self._limits, q, out=box)
+        np.subtract(self.lo, q, out=l)  # row by row: broadcasting q over both rows allocates ~1 KB
+        np.subtract(self.hi, q, out=u)
         box *= self.p.limit_gain
         # clip to [-qdot_max, qdot_max] (np.clip's Python wrapper costs more than these two)
         np.maximum(box, self._neg_vmax2, out=box)
@@ -169,7 +169,7 @@ class QP:
             Jw, vw = J, v
         else:
             Jw, vw = self.Jw, self.vw
-            np.multiply(J, self._w_col, out=Jw)
+            np.multiply(J, self._w_rows, out=Jw)
             np.multiply(v, self.w, out=vw)
         l, u = self.bounds(q)
         x = r.qdot
