@@ -48,6 +48,10 @@ WEAKEST_ARROW_LENGTH = 0.15  # [m], fixed: the direction matters, its size is th
 TWIST_LINEAR_SCALE = 0.5  # [m] of arrow per [m/s] (the distance covered in 0.5 s)
 TWIST_ANGULAR_SCALE = 0.1  # [m] of arrow per [rad/s]
 TWIST_COLORS = [(214, 39, 40), (117, 107, 177)]  # linear, angular
+# The 3D view (body poses, tool, glyphs) is recorded at this rate, the time series at the
+# control rate: a viewer draws at about 60 Hz, and the 3D columns were most of the per-step
+# cost of a recording. The first and last steps are always included.
+WORLD_RATE_HZ = 100.0
 # A joint counts as at a position limit within this distance [rad], at a speed limit when
 # |qdot_cmd| is within this fraction of it.
 POSITION_LIMIT_TOL = 0.01
@@ -355,7 +359,7 @@ class Recorder:
                 for s in SERIES:
                     values = s.values(buf, info, extra)
                     send_values(rec, s.entity, end_times if s.constant else times, values[ends] if s.constant else values)
-            _world(rec, buf, times, sv, U)
+            _world(rec, buf, info.control_rate_hz, sv, U)
             _events(rec, info, buf)
             rec.flush()
             rec.send_property("end", rr.AnyValues(steps=n, series=len(SERIES)))
@@ -486,16 +490,26 @@ def _model() -> Any:
     return mujoco.MjModel.from_xml_path(str(resources.arm_path()))
 
 
-def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> None:
+def world_steps(n: int, rate_hz: float) -> Array:
+    """The control steps at which the 3D view is recorded: every k-th, k = rate / WORLD_RATE_HZ,
+    and the last."""
+    stride = max(1, int(round(rate_hz / WORLD_RATE_HZ)))
+    idx = np.arange(0, n, stride)
+    return np.append(idx, n - 1) if n and idx[-1] != n - 1 else idx
+
+
+def _world(rec: Any, buf: RunBuffers, rate_hz: float, sv: Array, U: Array) -> None:
     """The run's 3D data (the static geometry and glyph styles are in `_static_logs`)."""
     import rerun as rr
 
     n = buf.n
+    idx = world_steps(n, rate_hz)
+    times = time_columns(idx, rate_hz)
     for i, name in enumerate(buf.body_names):
         if not n:
             continue
         base = f"world/robot/{name}"
-        bp, bq = buf.body_p[:n, i], buf.body_quat[:n, i][:, [1, 2, 3, 0]]
+        bp, bq = buf.body_p[idx, i], buf.body_quat[idx, i][:, [1, 2, 3, 0]]
         if np.array_equal(bp.min(axis=0), bp.max(axis=0)) and np.array_equal(bq.min(axis=0), bq.max(axis=0)):
             rec.log(base, rr.Transform3D(translation=bp[0], quaternion=bq[0]), static=True)  # a body that never moves
         else:
@@ -504,18 +518,20 @@ def _world(rec: Any, buf: RunBuffers, times: list[Any], sv: Array, U: Array) -> 
     rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=packed([TOOL_COLOR]), radii=0.002), static=True)
     if not n:
         return
-    p = buf.tool_p[:n]
+    m = len(idx)
+    p = buf.tool_p[idx]
     rec.send_columns("world/tool", indexes=times, columns=rr.Transform3D.columns(
-        translation=p, quaternion=buf.tool_quat[:n][:, [1, 2, 3, 0]]))
-    rec.send_columns("world/target", indexes=times, columns=rr.Points3D.columns(positions=buf.target_p[:n]))
+        translation=p, quaternion=buf.tool_quat[idx][:, [1, 2, 3, 0]]))
+    rec.send_columns("world/target", indexes=times, columns=rr.Points3D.columns(positions=buf.target_p[idx]))
     # Two arrows per step: [linear, angular], interleaved rows.
-    vec = np.stack([buf.twist_cmd[:n, :3] * TWIST_LINEAR_SCALE, buf.twist_cmd[:n, 3:] * TWIST_ANGULAR_SCALE], axis=1)
+    twist = buf.twist_cmd[idx]
+    vec = np.stack([twist[:, :3] * TWIST_LINEAR_SCALE, twist[:, 3:] * TWIST_ANGULAR_SCALE], axis=1)
     rec.send_columns("world/twist", indexes=times, columns=rr.Arrows3D.columns(
-        origins=np.repeat(p, 2, axis=0), vectors=vec.reshape(-1, 3)).partition(np.full(n, 2)))
-    quat = quat_xyzw(U)
+        origins=np.repeat(p, 2, axis=0), vectors=vec.reshape(-1, 3)).partition(np.full(m, 2)))
+    sv, U = sv[idx], U[idx]
     rec.send_columns("world/manipulability/ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
-        centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat))
-    svr, Ur = block_svd(buf.J[:n, 3:, :])
+        centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat_xyzw(U)))
+    svr, Ur = block_svd(buf.J[idx, 3:, :])
     rec.send_columns("world/manipulability/rotational_ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
         centers=p, half_sizes=np.maximum(svr * ROT_ELLIPSOID_SCALE, 1e-4), quaternions=quat_xyzw(Ur)))
     weakest = _continuous_sign(U[:, :, 2].copy())

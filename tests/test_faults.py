@@ -77,8 +77,8 @@ def _rrc_popen(tmp_path: Path, *args: str) -> subprocess.Popen[str]:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_promptly_and_leaves_a_valid_incomplete_recording(tmp_path, sig):
-    # A 120 s scenario: far longer than the test waits.
-    p = _rrc_popen(tmp_path, "run", "circle", "--set", "segments.1.duration=120", "--out", "long.rrd", "--summary", "long.json")
+    # A 600 s scenario (300,000 steps): far longer than the test waits.
+    p = _rrc_popen(tmp_path, "run", "circle", "--set", "segments.1.duration=600", "--out", "long.rrd", "--summary", "long.json")
     time.sleep(4.0)
     t0 = time.monotonic()
     p.send_signal(sig)
@@ -87,7 +87,7 @@ def test_signal_stops_promptly_and_leaves_a_valid_incomplete_recording(tmp_path,
     assert time.monotonic() - t0 < 30
     s = json.loads((tmp_path / "long.json").read_text())
     assert s["completed"] is False and signal.Signals(sig).name in s["stop_reason"]
-    assert 0 < s["steps"] < 60000
+    assert 0 < s["steps"] < 300000
     info, buf, _ = recording.read(tmp_path / "long.rrd")
     assert info.completed is False and buf.n == s["steps"]
     assert not [f for f in os.listdir(tmp_path) if f.endswith(".partial")]

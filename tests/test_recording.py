@@ -120,7 +120,10 @@ def test_series_lengths_equal_step_count(runs):
         for ep, col in [("world/tool", "Transform3D:translation"), ("world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes"),
                         ("world/twist", "Arrows3D:vectors"), ("world/robot/wrist_3_link", "Transform3D:quaternion")]:
             steps, _ = _temporal(ch, ep, col)
-            assert np.array_equal(steps, np.arange(n)), ep
+            # The 3D view is recorded at WORLD_RATE_HZ: every k-th step, and the last one.
+            k = int(round(info.control_rate_hz / recording.WORLD_RATE_HZ))
+            expected = np.unique(np.append(np.arange(0, n, k), n - 1))
+            assert np.array_equal(steps, expected), ep
 
 
 def test_recorded_numbers_equal_buffers(runs):
@@ -160,19 +163,21 @@ def test_recorded_3d_matches_run(runs):
     """Float32 3D components: to float32 precision (rel 1e-6) against the buffers / the SVD."""
     path, info, buf, _ = runs["dls"]
     ch = _chunks(path)
-    n = buf.n
+    idx = recording.world_steps(buf.n, info.control_rate_hz)
+    n = len(idx)
+    assert n < buf.n  # decimated
     _, p = _temporal(ch, "world/tool", "Transform3D:translation")
-    np.testing.assert_allclose(np.asarray(p).reshape(n, 3), buf.tool_p[:n], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(p).reshape(n, 3), buf.tool_p[idx], atol=1e-6)
     _, q = _temporal(ch, "world/robot/forearm_link", "Transform3D:quaternion")
     i = buf.body_names.index("forearm_link")
-    np.testing.assert_allclose(np.asarray(q).reshape(n, 4), buf.body_quat[:n, i][:, [1, 2, 3, 0]], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(q).reshape(n, 4), buf.body_quat[idx, i][:, [1, 2, 3, 0]], atol=1e-6)
     _, v = _temporal(ch, "world/twist", "Arrows3D:vectors")
     v = np.asarray(v).reshape(n, 2, 3)
-    np.testing.assert_allclose(v[:, 0], buf.twist_cmd[:n, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
-    np.testing.assert_allclose(v[:, 1], buf.twist_cmd[:n, 3:] * recording.TWIST_ANGULAR_SCALE, atol=1e-6)
+    np.testing.assert_allclose(v[:, 0], buf.twist_cmd[idx, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
+    np.testing.assert_allclose(v[:, 1], buf.twist_cmd[idx, 3:] * recording.TWIST_ANGULAR_SCALE, atol=1e-6)
     # Ellipsoid: half-sizes are the scaled singular values; its rotation maps axis i to the
     # i-th left singular vector (up to sign).
-    U, s, _ = np.linalg.svd(buf.J[:n, :3, :])
+    U, s, _ = np.linalg.svd(buf.J[idx, :3, :])
     _, hs = _temporal(ch, "world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes")
     np.testing.assert_allclose(np.asarray(hs).reshape(n, 3), s * recording.ELLIPSOID_SCALE, rtol=1e-6)
     _, quat = _temporal(ch, "world/manipulability/ellipsoid", "Ellipsoids3D:quaternions")
@@ -184,13 +189,13 @@ def test_recorded_3d_matches_run(runs):
     dots = np.abs(np.einsum("nij,nij->nj", R, U))
     np.testing.assert_allclose(dots, 1.0, atol=1e-5)
     # The rotational ellipsoid: half-sizes from the SVD of J[3:].
-    s_rot = np.linalg.svd(buf.J[:n, 3:, :], compute_uv=False)
+    s_rot = np.linalg.svd(buf.J[idx, 3:, :], compute_uv=False)
     _, hs = _temporal(ch, "world/manipulability/rotational_ellipsoid", "Ellipsoids3D:half_sizes")
     np.testing.assert_allclose(np.asarray(hs).reshape(n, 3), s_rot * recording.ROT_ELLIPSOID_SCALE, rtol=1e-6)
     # The weakest direction: |u^T J_v| equals the smallest singular value (to float32 precision).
     _, wk = _temporal(ch, "world/manipulability/weakest", "Arrows3D:vectors")
     u = np.asarray(wk, float).reshape(n, 3) / recording.WEAKEST_ARROW_LENGTH
-    np.testing.assert_allclose(np.linalg.norm(np.einsum("ni,nij->nj", u, buf.J[:n, :3, :]), axis=1), s[:, 2], rtol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(np.einsum("ni,nij->nj", u, buf.J[idx, :3, :]), axis=1), s[:, 2], rtol=1e-5)
 
 
 def test_blueprint_stored(runs):
