@@ -30,8 +30,8 @@ from .registry import register
 
 @dataclass(frozen=True)
 class ManipulabilityParams(DampedParams):
-    lambda_max: float = param(0.2, "m", "damping at w = 0", minimum=0.0)
-    w0: float = param(0.02, "m^6", "manipulability |det J_w| below which damping starts", positive=True)
+    lambda_max: float = param(0.1, "m", "damping at w = 0", minimum=0.0)
+    w0: float = param(0.04, "m^6", "manipulability |det J_w| below which damping starts", positive=True)
 
 
 def manipulability_damping(w: float, lambda_max: float, w0: float) -> float:
@@ -61,8 +61,8 @@ class DLSManipulability(ClosedForm):
 
 @dataclass(frozen=True)
 class SigmaParams(DampedParams):
-    lambda_max: float = param(0.2, "m", "damping at sigma_min = 0", minimum=0.0)
-    epsilon: float = param(0.15, "m", "smallest singular value of J_w below which damping starts", positive=True)
+    lambda_max: float = param(0.1, "m", "damping at sigma_min = 0", minimum=0.0)
+    epsilon: float = param(0.1, "m", "smallest singular value of J_w below which damping starts", positive=True)
 
 
 def sigma_damping(sigma_min: float, lambda_max: float, epsilon: float) -> float:
