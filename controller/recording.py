@@ -32,7 +32,7 @@ from .errors import RecordingError
 from .manipulability import KINDS, THRESHOLDS, events
 from .rotations import Array
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 APPLICATION_ID = "rrc"
 JOINT_LABELS = [n.removesuffix("_joint") for n in JOINT_NAMES]
 JOINT_COLORS = [(230, 85, 13), (49, 130, 189), (49, 163, 84), (117, 107, 177), (214, 39, 40), (140, 86, 75)]
@@ -139,6 +139,8 @@ SERIES: list[Series] = [
     Series("tracking/orientation_error", ["orientation error [rad]"], [(117, 107, 177)], _col("rot_error"),
            (("rot_error", None),)),
     Series("solver/damping", ["damping lambda [-]"], [(230, 85, 13)], _col("damping"), (("damping", None),)),
+    Series("solver/damping_dir", [f"lambda_{i + 1} [-]" for i in range(6)], _SIGMA_COLORS, _col("damping_dir"),
+           tuple(("damping_dir", i) for i in range(6))),
     Series("solver/alpha", ["alpha [-]"], [(49, 163, 84)], _col("alpha"), (("alpha", None),)),
     Series("solver/status", ["status [code]", "ok [0/1]", "iterations [-]"], [(117, 107, 177), (49, 163, 84), (140, 86, 75)],
            lambda buf, info, extra: np.column_stack([buf.status[: buf.n], buf.ok[: buf.n], buf.iterations[: buf.n]]),
@@ -632,7 +634,7 @@ def blueprint(prefixes: list[str] | None = None) -> Any:
                              ts("Joint velocities", "joints/velocity", "joints/velocity_limits"), name="Joints"),
                 rrb.Vertical(ts("Position error", "tracking/position_error"),
                              ts("Orientation error", "tracking/orientation_error"), name="Tracking"),
-                rrb.Vertical(ts("Damping", "solver/damping"), ts("Alpha", "solver/alpha"),
+                rrb.Vertical(ts("Damping", "solver/damping", "solver/damping_dir"), ts("Alpha", "solver/alpha"),
                              ts("Status, ok and iterations", "solver/status"),
                              ts("Active limits", "solver/active_limits"), ts("Controller time", "solver/time_us"),
                              rrb.TextLogView(name="Events", contents=[f"/{p}events" for p in pre]), name="Solver"),
