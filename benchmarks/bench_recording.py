@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from controller import metrics, scenario, sim  # noqa: E402
+from controller import metrics, scenario, sim
 
 
 def main() -> int:
@@ -46,7 +46,7 @@ def main() -> int:
     for name in args.scenarios:
         scn = scenario.load(name)
         m: dict[str, list[float]] = {k: [] for k in ("plain", "write", "over", "plain_c", "write_c", "over_c")}
-        for rep in range(args.reps):
+        for _rep in range(args.reps):
             t, c = time.perf_counter(), time.process_time()
             info, buf = sim.run(scn)
             summ = metrics.summary(info, buf)

@@ -40,12 +40,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from controller import cli, scenario, sim, solvers  # noqa: E402
-from controller.arm import JOINT_NAMES, TOOL_SITE, Arm  # noqa: E402
-from controller.trajectory import Trajectory  # noqa: E402
+from controller import cli, scenario, sim, solvers
+from controller.arm import JOINT_NAMES, TOOL_SITE, Arm
+from controller.trajectory import Trajectory
 
 TARGET = "circle"
 # joint_limits.toml's band for the elbow and wrist 1 [rad], put on circle.toml's target.
@@ -339,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     print("controller time per step (control law + solver, no physics, no bookkeeping)")
     if mink_note:
         print(mink_note)
-    for rep in range(args.reps):
+    for _rep in range(args.reps):
         for c in cases:
             if c.error:
                 continue
@@ -352,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
             c.times.append(clock.step_times_us())
             if clock.ctrl is not None:
                 c.ctrl.append(clock.ctrl)
-    for rep in range(args.cli_reps or args.reps):
+    for _rep in range(args.cli_reps or args.reps):
         for c in cli_cases:
             clock = StepClock(1)
             try:

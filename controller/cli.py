@@ -117,22 +117,12 @@ def _check_output(path: Path | None, what: str, *, create_folder: bool = False) 
                             expected="a path in a writable folder") from None
 
 
-def _overrides(items: list[str]) -> dict[str, str]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ScenarioError("is malformed", field="--set", value=item, has_value=True, expected="KEY=VALUE, e.g. controller.gain_position=5")
-        out[key.strip()] = value.strip()
-    return out
-
-
 def _run(args: argparse.Namespace) -> int:
     from . import recording, sim
 
     if args.solver is not None:
         solvers.spec(args.solver)  # unknown names fail before anything else
-    scn = scenario.load(args.scenario, _overrides(args.set), solver=args.solver)
+    scn = scenario.load(args.scenario, scenario.parse_overrides(args.set), solver=args.solver)
     name = scn.controller.solver
     params = scn.controller.params
     if args.damping is not None:

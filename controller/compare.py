@@ -109,7 +109,7 @@ def compare(paths: list[str | Path], out: str | Path) -> tuple[list[str], list[d
             summaries_json=json.dumps(summaries, sort_keys=True)))
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         recording.floor(rec, "world/floor")
-        for k, (lab, sc, (info, buf, _)) in enumerate(zip(labs, scans, runs)):
+        for k, (lab, sc, (info, _buf, _)) in enumerate(zip(labs, scans, runs)):
             color = RUN_COLORS[k % len(RUN_COLORS)]
             for entity, values in sc.values.items():
                 names = sc.names.get(entity, [f"{entity} {j}" for j in range(values.shape[1])])

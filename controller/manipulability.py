@@ -85,7 +85,7 @@ def events(t: Array, fac: Array, thresholds: dict[str, float] = THRESHOLDS) -> l
     return sorted(out, key=lambda e: (e.t_enter, e.kind))
 
 
-def derive(buffers: "RunBuffers") -> None:  # noqa: F821
+def derive(buffers: RunBuffers) -> None:  # noqa: F821
     """Fill the buffers' after-the-run quantities in one vectorised pass."""
     n = buffers.n
     m = measures(buffers.J[:n])

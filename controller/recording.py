@@ -17,10 +17,11 @@ import os
 import threading
 import uuid
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -289,7 +290,7 @@ def preload() -> None:
 def _import_rerun() -> None:
     try:
         import rerun  # noqa: F401
-    except Exception:  # noqa: BLE001 - the error shows again where rerun is used
+    except Exception:
         pass
 
 
@@ -313,7 +314,7 @@ class Recorder:
         self._done = False
 
     @classmethod
-    def begin(cls, path: str | Path, *, background: bool = True) -> "Recorder":
+    def begin(cls, path: str | Path, *, background: bool = True) -> Recorder:
         r = cls(path)
         if background:
             r._thread = threading.Thread(target=r._open, name="rrc-recording-begin", daemon=True)
@@ -331,7 +332,7 @@ class Recorder:
             rec.save(self.tmp, default_blueprint=blueprint())
             for entity, archetypes in _static_logs():
                 rec.log(entity, *archetypes, static=True)
-        except BaseException as exc:  # noqa: BLE001 - re-raised by finish()
+        except BaseException as exc:
             self._error = exc
 
     def _join(self) -> None:
@@ -380,7 +381,7 @@ class Recorder:
         if self._rec is not None:
             try:
                 self._rec.disconnect()
-            except Exception:  # noqa: BLE001 - discarding anyway
+            except Exception:
                 pass
             self._rec = None
         if self.tmp.exists():

@@ -11,7 +11,7 @@ import dataclasses
 import math
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -242,6 +242,18 @@ def load(path_or_name: str | Path, overrides: Mapping[str, str] | None = None,
     for key, value in (overrides or {}).items():
         _apply_override(data, key, value, ctx)
     return parse(data, ctx, solver=solver)
+
+
+def parse_overrides(items: Sequence[str]) -> dict[str, str]:
+    """`--set KEY=VALUE` arguments -> {dotted key: TOML value text}."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError("is malformed", field="--set", value=item, has_value=True,
+                                expected="KEY=VALUE, e.g. controller.gain_position=5")
+        out[key.strip()] = value.strip()
+    return out
 
 
 def _apply_override(data: dict[str, Any], key: str, value: str, ctx: _Ctx) -> None:

@@ -110,16 +110,6 @@ def _split_top_level(text: str) -> list[str]:
     return parts
 
 
-def parse_overrides(items: Sequence[str]) -> dict[str, str]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ScenarioError("is malformed", field="--set", value=item, has_value=True, expected="KEY=VALUE")
-        out[key.strip()] = value.strip()
-    return out
-
-
 @dataclass(frozen=True)
 class Task:
     """One run: a validated scenario, a solver and its params, and the grid point it is.
@@ -679,7 +669,7 @@ def command(args: argparse.Namespace, out: Any = None) -> int:
     if args.accel_limit is not None and not (0 < args.accel_limit < float("inf")):
         raise ScenarioError("must be a positive number", field="--accel-limit", value=args.accel_limit, has_value=True)
     grids = [parse_grid(g) for g in args.grid]
-    tasks = plan(args.scenarios, names, grids, parse_overrides(args.set), series=args.out is not None)
+    tasks = plan(args.scenarios, names, grids, scenario.parse_overrides(args.set), series=args.out is not None)
 
     stop = threading.Event()
     caught: dict[str, int] = {}

@@ -12,7 +12,7 @@ from controller import metrics, scenario, sim
 BUNDLED = [p.stem for p in scenario.bundled()]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _run(name: str, solver: str) -> tuple[Any, Any, dict[str, Any]]:
     scn = scenario.load(name, solver=solver)
     info, buf = sim.run(scn)

@@ -15,8 +15,8 @@ try:
 except ModuleNotFoundError:  # a clone run without an install: use the repository root
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from controller import kinematics as kin  # noqa: E402
-from controller.kinematics import ALL_BRANCHES, DH_A, DH_D, Branch  # noqa: E402
+from controller import kinematics as kin
+from controller.kinematics import ALL_BRANCHES, DH_A, DH_D, Branch
 
 TWO_PI = 2.0 * np.pi
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])

@@ -14,10 +14,10 @@ try:
 except ModuleNotFoundError:  # a clone run without an install: use the repository root
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import mujoco  # noqa: E402
+import mujoco
 
-from controller import kinematics as kin  # noqa: E402
-from controller import resources  # noqa: E402
+from controller import kinematics as kin
+from controller import resources
 
 JOINTS = [
     "shoulder_pan_joint",

@@ -290,8 +290,8 @@ def _approach_setup(rng: np.random.Generator) -> tuple[np.ndarray, Safety, np.nd
 def test_approach_gradient_decides_toward(rng: np.random.Generator) -> None:
     """m . v is the first-order rate of log(cond) under qdot = J^-1 v (finite differences)."""
     J, safety, q = _approach_setup(rng)
-    from controller.solvers.linalg import SVD
     from controller.solvers.base import SolverResult
+    from controller.solvers.linalg import SVD
 
     for _ in range(5):
         v = rng.normal(size=6)
@@ -372,7 +372,7 @@ def test_qp_inside_bounds_and_optimal(rng: np.random.Generator, backend: str) ->
         ref = box_qp_reference(J.T @ J + 0.01**2 * np.eye(6), -J.T @ v, lo, hi)
         P, g = J.T @ J + 0.01**2 * np.eye(6), -J.T @ v
 
-        def f(x: np.ndarray) -> float:
+        def f(x: np.ndarray, P: np.ndarray = P, g: np.ndarray = g) -> float:
             return float(0.5 * x @ P @ x + g @ x)
 
         gap = 2e-3 if backend == "proxqp" else 1e-5  # ProxQP: see below
