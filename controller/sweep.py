@@ -208,8 +208,10 @@ class _SharedFlag:
 def _init_worker(flag: Any) -> None:
     global _STOP
     _STOP = flag
-    # Ctrl-C reaches the whole process group; the parent decides, the workers just stop.
+    # Ctrl-C reaches the whole process group; the parent decides, the workers just stop. A
+    # forked worker inherits the parent's SIGTERM handler: restore the default so it can be ended.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _stop_check() -> str:
@@ -338,12 +340,21 @@ def _execute_inline(tasks: Sequence[Task], stop: threading.Event, on_result: Any
     return out
 
 
+def _start_method() -> str:
+    """fork on Linux: a forked worker is ready in milliseconds, a spawned one needs about a
+    second to import numpy and MuJoCo, which on short sweeps ate most of the second core. It is
+    safe here because a fork-context ProcessPoolExecutor forks all its workers at the first
+    submit, before this module starts its inline thread, and while nothing has started rerun's
+    threads. Otherwise (another platform, or rerun already loaded, as in a test session) spawn."""
+    return "fork" if sys.platform.startswith("linux") and "rerun" not in sys.modules else "spawn"
+
+
 def _execute_pool(tasks: Sequence[Task], jobs: int, stop: threading.Event, on_result: Any) -> list[dict[str, Any]]:
-    """`jobs` - 1 spawned worker processes, and this process as the last worker (in a thread),
+    """`jobs` - 1 worker processes, and this process as the last worker (in a thread),
     so runs start at once instead of after the workers have imported numpy and MuJoCo. Each
     worker process holds one task at a time; whoever is free takes the next, in task order."""
     global _STOP
-    ctx = mp.get_context("spawn")  # no fork: MuJoCo and BLAS threads do not survive it safely
+    ctx = mp.get_context(_start_method())
     flag = _SharedFlag(ctx)
     source = iter(tasks)
     lock = threading.Lock()
