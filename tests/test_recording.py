@@ -371,3 +371,18 @@ def test_recorder_begun_before_the_run_writes_the_same_file(runs, tmp_path):
     dropped = recording.Recorder.begin(tmp_path / "dropped.rrd")
     dropped.abort()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["overlap.rrd"]
+
+
+def test_same_run_twice_records_the_same_series(tmp_path):
+    scn = scenario.load("wrist_singularity", overrides={"segments.1.duration": "1.0", "segments.2.duration": "0.1"})
+    files = []
+    for name in ("a.rrd", "b.rrd"):
+        info, buf = sim.run(scn)
+        recording.write(tmp_path / name, info, buf, metrics.summary(info, buf))
+        files.append(recording.read(tmp_path / name))
+    (ia, ba, _), (ib, bb, _) = files
+    assert ia == ib
+    for key, a in ba.arrays().items():
+        if key == "solve_time_us":
+            continue  # timings are the one thing that differs
+        assert np.array_equal(a, getattr(bb, key)), key
