@@ -10,7 +10,6 @@ is re-simulated: series come from the files, summaries are recomputed from them.
 from __future__ import annotations
 
 import json
-import os
 import re
 import uuid
 from pathlib import Path
@@ -18,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics, recording
+from . import files, metrics, recording
 from .buffers import RunInfo
 from .errors import RecordingError
 
@@ -99,9 +98,8 @@ def compare(paths: list[str | Path], out: str | Path) -> tuple[list[str], list[d
     summaries = [metrics.summary(info, buf) for info, buf, _ in runs]
     labs = labels(infos)
     out = Path(out)
-    tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.partial")
     rec = rr.RecordingStream(recording.APPLICATION_ID, recording_id=uuid.uuid4(), send_properties=True)
-    try:
+    with files.atomic(out) as tmp:
         rec.save(tmp, default_blueprint=recording.blueprint([f"runs/{lab}/" for lab in labs]))
         rec.send_recording_name("compare: " + ", ".join(labs))
         rec.send_property("compare", rr.AnyValues(
@@ -129,10 +127,6 @@ def compare(paths: list[str | Path], out: str | Path) -> tuple[list[str], list[d
         rec.send_property("end", rr.AnyValues(runs=len(labs)))
         rec.flush()
         rec.disconnect()
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return labs, summaries
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import resources
+from . import files, resources
 from .arm import JOINT_NAMES
 from .buffers import RunBuffers, RunInfo
 from .errors import RecordingError
@@ -307,7 +307,7 @@ class Recorder:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex[:8]}.partial")
+        self.tmp = files.partial_name(self.path)
         self._rec: Any = None
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None

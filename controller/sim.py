@@ -102,7 +102,9 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     bodies = slice(int(arm.body_ids[0]), int(arm.body_ids[-1]) + 1)  # consecutive ids: a view, not a copy
     body_xpos, body_xquat = arm.data.xpos[bodies], arm.data.xquat[bodies]
     target_p = target.p
-    error = np.zeros((steps, 6))  # the law's e per step; the error norms are taken after the loop
+    # The law's e per step (the error norms are taken after the loop); np.full touches every
+    # page now, as RunBuffers.allocate does, so memory stays flat during the run.
+    error = np.full((steps, 6), 0.0)
     zero6 = np.zeros(6)  # x . 0 is 0 when every x_i is finite and NaN otherwise: one call
     b_q, b_qd, b_qdot, b_tool_p, b_tool_quat, b_twist = buf.q, buf.qd, buf.qdot_cmd, buf.tool_p, buf.tool_quat, buf.twist_cmd
     b_J, b_ok, b_status, b_damping, b_alpha, b_iter = buf.J, buf.ok, buf.status, buf.damping, buf.alpha, buf.iterations

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics, pareto, scenario, solvers
+from . import files, metrics, pareto, scenario, solvers
 from .errors import RRCError, ScenarioError, UnknownNameError
 from .scenario import Scenario
 
@@ -519,23 +519,12 @@ def write_csv(path: str | Path, cols: Sequence[str], table: Sequence[Mapping[str
     w.writerow(cols)
     for r in table:
         w.writerow([_cell(r.get(c)) for c in cols])
-    return _atomic_write(Path(path), buf.getvalue().encode())
+    return files.write_bytes(Path(path), buf.getvalue().encode())
 
 
 def read_csv(path: str | Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
-
-
-def _atomic_write(path: Path, data: bytes) -> Path:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.partial")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
 
 
 def write_recording(path: str | Path, tasks: Sequence[Task], results: Sequence[Mapping[str, Any]]) -> Path:
@@ -561,9 +550,8 @@ def write_recording(path: str | Path, tasks: Sequence[Task], results: Sequence[M
             views.append(rrb.TimeSeriesView(name=f"{name.split('/')[-1]} [{unit}]", contents=contents))
         tabs.append(rrb.Vertical(*views, name=scn))
     blueprint = rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="sim_time"), collapse_panels=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.partial")
     rec = rr.RecordingStream("rrc", recording_id=uuid.uuid4(), send_properties=True)
-    try:
+    with files.atomic(path) as tmp:
         rec.save(tmp, default_blueprint=blueprint)
         rec.send_recording_name("sweep")
         for scn, runs in by_scn.items():
@@ -583,10 +571,6 @@ def write_recording(path: str | Path, tasks: Sequence[Task], results: Sequence[M
             rec.send_columns(f"sweep/{esc(scn)}/velocity_limit", indexes=times, columns=rr.Scalars.columns(scalars=np.full(longest, vmax)))
         rec.flush()
         rec.disconnect()
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 
@@ -631,7 +615,7 @@ def write_plot(path: str | Path, sets: Sequence[pareto.Setting], recommended: in
     out = io.BytesIO()
     fig.savefig(out, format="png")
     plt.close(fig)
-    return _atomic_write(Path(path), out.getvalue())
+    return files.write_bytes(Path(path), out.getvalue())
 
 
 # ---------------------------------------------------------------- `rrc sweep`
