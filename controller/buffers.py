@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .rotations import Array
 
@@ -61,12 +62,12 @@ class RunBuffers:
     pos_error: Array
     rot_error: Array
     J: Array
-    ok: Array
-    status: Array
+    ok: NDArray[np.bool_]
+    status: NDArray[np.int64]
     damping: Array
     damping_dir: Array
     alpha: Array
-    iterations: Array
+    iterations: NDArray[np.int64]
     solve_time_us: Array
     body_p: Array
     body_quat: Array
@@ -81,7 +82,7 @@ class RunBuffers:
     def allocate(cls, steps: int, bodies: int) -> RunBuffers:
         # np.full writes every page now, so the loop never faults in fresh memory and the
         # process's resident size is flat while it runs (np.zeros would map pages lazily).
-        def z(shape: int | tuple[int, ...], dtype: type = np.float64) -> Array:
+        def z(shape: int | tuple[int, ...], dtype: type = np.float64) -> NDArray[Any]:
             return np.full(shape, 0, dtype=dtype)
 
         return cls(
@@ -94,7 +95,7 @@ class RunBuffers:
             sigma=z((steps, 6)), yoshikawa=z(steps), condition=z(steps), factors=z((steps, 3)),
         )
 
-    def arrays(self) -> dict[str, Array]:
+    def arrays(self) -> dict[str, NDArray[Any]]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
 
     def truncated(self) -> RunBuffers:

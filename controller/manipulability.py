@@ -7,11 +7,15 @@ For the UR5, det J = a2 a3 sin(theta3) sin(theta5) (a2 cos(theta2) + a3 cos(thet
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .kinematics import DH_A, DH_D
 from .rotations import Array
+
+if TYPE_CHECKING:
+    from .buffers import RunBuffers
 
 KINDS = ("elbow", "wrist", "shoulder")
 # A factor below its threshold counts as "at" that singularity. sin(theta3), sin(theta5) are
@@ -35,7 +39,7 @@ class Measures:
 
 
 def measures(J: Array) -> Measures:
-    sigma = np.linalg.svd(J, compute_uv=False)
+    sigma = cast(Array, np.linalg.svd(J, compute_uv=False))  # float64 for float64 J (numpy types it as floating)
     w = np.prod(sigma, axis=-1)
     with np.errstate(divide="ignore"):
         cond = np.where(sigma[..., -1] > 0, sigma[..., 0] / np.maximum(sigma[..., -1], 1e-300), np.inf)
@@ -85,7 +89,7 @@ def events(t: Array, fac: Array, thresholds: dict[str, float] = THRESHOLDS) -> l
     return sorted(out, key=lambda e: (e.t_enter, e.kind))
 
 
-def derive(buffers: RunBuffers) -> None:  # noqa: F821
+def derive(buffers: RunBuffers) -> None:
     """Fill the buffers' after-the-run quantities in one vectorised pass."""
     n = buffers.n
     m = measures(buffers.J[:n])

@@ -25,6 +25,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import files, resources
 from .arm import JOINT_NAMES
@@ -88,12 +89,13 @@ def _2d(a: Array) -> Array:
     return a[:, None] if a.ndim == 1 else a
 
 
-def packed(colors: Any) -> Array:
+def packed(colors: Any) -> NDArray[np.uint32]:
     """Colours [(r, g, b[, a]), ...] as packed 0xRRGGBBAA uint32 (Rerun's fast path)."""
     c = np.asarray(colors, dtype=np.uint32).reshape(-1, np.shape(colors)[-1])
     if c.shape[1] == 3:
         c = np.column_stack([c, np.full(len(c), 255, dtype=np.uint32)])
-    return (c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | c[:, 3]
+    # uint32 << int stays uint32 at run time (NEP 50); numpy's stubs say signed.
+    return (c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | c[:, 3]  # type: ignore[return-value]
 
 
 def _lighter(c: tuple[int, int, int], f: float = 0.5) -> tuple[int, int, int]:
@@ -420,13 +422,13 @@ def _static_logs() -> tuple[tuple[str, tuple[Any, ...]], ...]:
     return tuple(out)
 
 
-def time_columns(steps: Array, rate_hz: float) -> list[Any]:
+def time_columns(steps: ArrayLike, rate_hz: float) -> list[Any]:
     """The `step` and `sim_time` index columns for control steps `steps`: t = k / rate, as the
     simulator computes it."""
     import rerun as rr
 
-    steps = np.asarray(steps, dtype=np.int64)
-    return [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * (1.0 / rate_hz))]
+    k = np.asarray(steps, dtype=np.int64)
+    return [rr.TimeColumn("step", sequence=k), rr.TimeColumn("sim_time", duration=k * (1.0 / rate_hz))]
 
 
 def series_style(names: list[str], colors: list[Any], step_lines: bool = False) -> Any:
@@ -493,7 +495,7 @@ def _model() -> Any:
     return mujoco.MjModel.from_xml_path(str(resources.arm_path()))
 
 
-def world_steps(n: int, rate_hz: float) -> Array:
+def world_steps(n: int, rate_hz: float) -> NDArray[np.intp]:
     """The control steps at which the 3D view is recorded: every k-th, k = rate / WORLD_RATE_HZ,
     and the last."""
     stride = max(1, int(round(rate_hz / WORLD_RATE_HZ)))
@@ -584,6 +586,7 @@ def geom_archetypes(m: Any, g: int) -> tuple[Any, Any] | None:
     if color[3] == 0:
         return None
     G = mujoco.mjtGeom
+    prim: Any  # one of several Rerun archetypes
     if kind == G.mjGEOM_CAPSULE:  # Rerun's capsule starts at its origin and runs along +z
         prim = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=packed([color]))
     elif kind == G.mjGEOM_CYLINDER:
@@ -750,7 +753,7 @@ def from_scan(sc: Scan, path: str | Path = "recording") -> tuple[RunInfo, RunBuf
         if got != n or (n and not np.array_equal(sc.steps[s.entity], np.arange(n))):
             raise RecordingError(f"{path}: series {s.entity} has {got} rows, expected {n} (truncated or damaged file)")
         for j, rb in enumerate(s.readback):
-            if rb is None or n == 0:
+            if rb is None or n == 0 or vals is None:  # vals is None only when n == 0 (checked above)
                 continue
             field, idx = rb
             target = getattr(buf, field)

@@ -321,7 +321,7 @@ def _start(t: _Table | None) -> Start:
                         b.string("wrist", "noflip", ("flip", "noflip")))  # type: ignore[arg-type]
         b.done()
     t.done()
-    return Start(position=pos, rotation=rot, branch=branch)
+    return Start(position=_vec3(pos), rotation=rot, branch=branch)
 
 
 def _orientation(t: _Table, where: str) -> tuple[tuple[float, ...], ...]:
@@ -376,18 +376,19 @@ def _solver_params(name: str, t: _Table) -> Any:
             t.used.add(f.name)
             continue
         meta = f.metadata
+        default = None if f.default is dataclasses.MISSING else f.default  # unused here: the key is present
         choices = meta.get("choices")
         if callable(choices):  # names known only at run time, such as installed QP backends
             choices = tuple(choices())
         if choices is not None or isinstance(f.default, str):
-            values[f.name] = t.string(f.name, f.default, choices)
+            values[f.name] = t.string(f.name, default, choices)
         elif isinstance(f.default, tuple):  # a fixed-length vector of numbers, e.g. task weights
             vec = t.vector(f.name, len(f.default))
             for i, x in enumerate(vec or ()):
                 t.ctx.check_number(f"{t.name(f.name)}[{i}]", x, positive=meta.get("positive", False), minimum=meta.get("minimum"))
             values[f.name] = vec
         else:
-            values[f.name] = t.number(f.name, f.default, positive=meta.get("positive", False), minimum=meta.get("minimum"))
+            values[f.name] = t.number(f.name, default, positive=meta.get("positive", False), minimum=meta.get("minimum"))
     t.done()
     return spec.params_type(**values)
 
@@ -432,6 +433,11 @@ _SEGMENT_KEYS = {
 _SEGMENT_TYPES = tuple(_SEGMENT_KEYS)
 
 
+def _vec3(v: tuple[float, ...] | None) -> tuple[float, float, float] | None:
+    """A vector from `_Table.vector(key, 3)` (which checked its length) typed as a 3-tuple."""
+    return None if v is None else (v[0], v[1], v[2])
+
+
 def _profile(t: _Table) -> Profile:
     kind = t.string("profile", "quintic", ("quintic", "trapezoidal", "linear"))
     f = t.number("accel_fraction", 0.25, positive=True)
@@ -448,7 +454,7 @@ def _segment(t: _Table) -> Segment:
     if kind == "line":
         if t.has("to") == t.has("by"):
             raise t.ctx.error(t.name("to"), "a line needs exactly one of to/by", expected="to = [x, y, z] or by = [dx, dy, dz]")
-        seg = Line(duration, to=t.vector("to", 3, required=False), by=t.vector("by", 3, required=False), profile=_profile(t))  # type: ignore[arg-type]
+        seg = Line(duration, to=_vec3(t.vector("to", 3, required=False)), by=_vec3(t.vector("by", 3, required=False)), profile=_profile(t))
     elif kind == "rotate":
         seg = Rotate(duration, t.vector("axis", 3, unit=True), t.number("angle", required=True),  # type: ignore[arg-type]
                      t.string("frame", "world", ("world", "tool")), _profile(t))  # type: ignore[arg-type]
@@ -456,11 +462,11 @@ def _segment(t: _Table) -> Segment:
         if t.has("center") == t.has("center_offset"):
             raise t.ctx.error(t.name("center"), "a circle needs exactly one of center/center_offset",
                               expected="center = [x, y, z] or center_offset = [dx, dy, dz]")
-        seg = Circle(duration, t.number("angle", required=True), t.vector("normal", 3, required=False, unit=True) or (0.0, 0.0, 1.0),  # type: ignore[arg-type]
-                     t.vector("center", 3, required=False), t.vector("center_offset", 3, required=False), _profile(t))  # type: ignore[arg-type]
+        seg = Circle(duration, t.number("angle", required=True), _vec3(t.vector("normal", 3, required=False, unit=True)) or (0.0, 0.0, 1.0),
+                     _vec3(t.vector("center", 3, required=False)), _vec3(t.vector("center_offset", 3, required=False)), _profile(t))
     elif kind == "twist":
-        seg = Twist(duration, t.vector("linear", 3, required=False) or (0.0, 0.0, 0.0),  # type: ignore[arg-type]
-                    t.vector("angular", 3, required=False) or (0.0, 0.0, 0.0),  # type: ignore[arg-type]
+        seg = Twist(duration, _vec3(t.vector("linear", 3, required=False)) or (0.0, 0.0, 0.0),
+                    _vec3(t.vector("angular", 3, required=False)) or (0.0, 0.0, 0.0),
                     t.string("frame", "world", ("world", "tool")))  # type: ignore[arg-type]
     elif kind == "move":
         seg = Move(duration, t.vector("position", 3), _orientation(t, t.prefix), _profile(t))  # type: ignore[arg-type]

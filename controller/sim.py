@@ -39,10 +39,14 @@ def joint_limits(scn: Scenario, arm: Arm) -> solvers.JointLimits:
 def start_configuration(scn: Scenario, limits: solvers.JointLimits) -> np.ndarray:
     """Joint angles (6,) [rad] at the start, checked against the limits."""
     s = scn.start
+    q0: np.ndarray | None
     if s.q is not None:
         q0 = np.asarray(s.q, float)
         field = "start.q"
     else:
+        if s.position is None or s.rotation is None or s.branch is None:
+            raise ScenarioError("needs joint angles or a tool pose", file=scn.path, field="start",
+                                expected="start.q = [6 angles] or start.position = [x, y, z] with rpy or quat")
         T = np.eye(4)
         T[:3, :3] = np.asarray(s.rotation)
         T[:3, 3] = s.position
@@ -79,7 +83,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     arm.reset(q0)
     traj = Trajectory(scn.segments, arm.p.copy(), arm.R.copy())
     steps = int(round(traj.duration / dt)) + 1
-    times = np.arange(steps) * dt
+    times = np.arange(steps, dtype=np.float64) * dt  # exact: the step counts are far below 2**53
     target = traj.sample(times)
     target_quat = matrix_to_quat(target.R)
     target_twist = np.concatenate([target.v, target.w], axis=1)

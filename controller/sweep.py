@@ -91,7 +91,9 @@ def parse_grid(text: str) -> Grid:
 def _split_top_level(text: str) -> list[str]:
     """Split on commas outside brackets and quotes, so array values such as
     weights=[1,1,1,0.5,0.5,0.5],[1,1,1,1,1,1] are two values."""
-    parts, depth, quote, cur = [], 0, "", []
+    parts: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, ""
     for ch in text:
         if quote:
             quote = "" if ch == quote else quote
@@ -680,8 +682,8 @@ def command(args: argparse.Namespace, out: Any = None) -> int:
                                        stop=stop, on_result=progress.update)
     finally:
         progress.close()
-        for s, h in old.items():
-            signal.signal(s, h)
+        for signum, handler in old.items():
+            signal.signal(signum, handler)
     table = rows(tasks, results)
     for r in results:
         if r["error"]:

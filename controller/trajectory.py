@@ -65,7 +65,10 @@ class Samples:
 
 
 class Segment(Protocol):
-    duration: float
+    @property
+    def duration(self) -> float:
+        """[s]"""
+        ...
 
     def sample(self, t: Array, p0: Array, R0: Array) -> Samples:
         """Targets at local times t (N,) for a segment starting at pose (p0, R0)."""

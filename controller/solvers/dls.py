@@ -9,6 +9,7 @@ J is. The price is a tracking error everywhere, also far from singularities.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -47,7 +48,7 @@ class DampedSolve:
         if info != 0:  # J J^T singular and no damping: least squares (A was overwritten: rebuild)
             np.dot(J, J.T, out=A)
             np.add(self._diag, lam * lam, out=self._diag)
-            y = np.linalg.lstsq(A, v, rcond=None)[0]
+            y = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
         np.dot(J.T, y, out=out)
         return out
 

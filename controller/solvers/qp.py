@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -123,7 +124,7 @@ class QP:
         self._g = np.empty(6)
         self._t = np.empty(6)
         self._x = np.empty(6)
-        self._osqp = None
+        self._osqp: Any = None  # an osqp.OSQP once set up (osqp is imported only for that backend)
         if params.backend == "osqp":
             self._setup_osqp()
 
