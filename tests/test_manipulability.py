@@ -1,0 +1,75 @@
+"""Manipulability measures against their definitions, the UR5 determinant against the product
+of its singularity factors, and event detection on hand-made factor series."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import kinematics as kin
+from controller import manipulability as man
+
+
+@pytest.fixture(scope="module")
+def qs() -> np.ndarray:
+    return np.random.default_rng(7).uniform(-np.pi, np.pi, size=(200, 6))
+
+
+def test_measures_match_their_definitions(qs):
+    J = np.stack([kin.jacobian_explicit(q) for q in qs])
+    m = man.measures(J)
+    np.testing.assert_allclose(m.yoshikawa, np.sqrt(np.linalg.det(J @ np.swapaxes(J, 1, 2))), rtol=1e-8, atol=1e-14)
+    np.testing.assert_allclose(m.condition, np.linalg.cond(J), rtol=1e-8)
+    # sigma_min^2 is the smallest eigenvalue of J J^T.
+    np.testing.assert_allclose(m.sigma_min**2, np.linalg.eigvalsh(J @ np.swapaxes(J, 1, 2))[:, 0], rtol=1e-6, atol=1e-12)
+    assert np.all(np.diff(m.sigma, axis=1) <= 0)
+
+
+def test_block_measures_are_the_translational_and_rotational_ellipsoids(qs):
+    J = np.stack([kin.jacobian_explicit(q) for q in qs])
+    b = man.block_measures(J)
+    for name, rows in (("translation", slice(0, 3)), ("rotation", slice(3, 6))):
+        Jb = J[:, rows, :]
+        np.testing.assert_allclose(b[name].yoshikawa, np.sqrt(np.linalg.det(Jb @ np.swapaxes(Jb, 1, 2))), rtol=1e-8, atol=1e-14)
+        assert b[name].sigma.shape == (len(qs), 3)
+
+
+def test_det_J_is_a2_a3_times_the_three_factors(qs):
+    # The theory's factorisation, checked against numpy's determinant of the DH Jacobian.
+    det = np.array([np.linalg.det(kin.jacobian_explicit(q)) for q in qs])
+    f = man.factors(qs)
+    np.testing.assert_allclose(np.abs(det), np.abs(kin.DH_A[1] * kin.DH_A[2] * f.prod(axis=1)), rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("kind,k", [("elbow", 2), ("wrist", 4)])
+def test_each_factor_vanishes_exactly_at_its_singularity(kind, k):
+    q = np.array([0.3, -1.2, 1.4, -1.6, -1.2, 0.4])
+    q[k] = 0.0
+    f = man.factors(q)
+    assert abs(f[man.KINDS.index(kind)]) < 1e-15
+    assert np.linalg.matrix_rank(kin.jacobian_explicit(q), tol=1e-10) == 5
+
+
+def test_shoulder_factor_vanishes_with_the_wrist_centre_on_the_base_axis():
+    # Search (seeded) for theta2, theta3 for which a theta4 makes a2 c2 + a3 c23 + d5 s234 = 0.
+    rng = np.random.default_rng(3)
+    for _ in range(1000):
+        t2, t3 = rng.uniform(-np.pi, np.pi, 2)
+        s234 = -(kin.DH_A[1] * np.cos(t2) + kin.DH_A[2] * np.cos(t2 + t3)) / kin.DH_D[4]
+        if abs(s234) < 0.9 and abs(np.sin(t3)) > 0.3:
+            break
+    t4 = np.arcsin(s234) - t2 - t3
+    q = np.array([0.2, t2, t3, t4, 0.9, 0.1])
+    assert abs(man.factors(q)[2]) < 1e-12
+    assert np.linalg.matrix_rank(kin.jacobian_explicit(q), tol=1e-10) == 5
+
+
+def test_events_from_hand_made_factor_series():
+    t = np.arange(11) * 0.1
+    fac = np.ones((11, 3))
+    fac[3:6, 1] = [0.04, 0.001, 0.03]  # wrist inside its 0.05 threshold from t = 0.3 to 0.6
+    fac[9:, 0] = 0.01  # elbow from t = 0.9 to the end of the run
+    ev = man.events(t, fac)
+    assert [e.kind for e in ev] == ["wrist", "elbow"]
+    assert ev[0].t_enter == pytest.approx(0.3) and ev[0].t_exit == pytest.approx(0.6) and ev[0].min_value == 0.001
+    assert ev[1].t_enter == pytest.approx(0.9) and ev[1].t_exit is None
