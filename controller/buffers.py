@@ -97,8 +97,3 @@ class RunBuffers:
 
     def arrays(self) -> dict[str, NDArray[Any]]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
-
-    def truncated(self) -> RunBuffers:
-        """A copy holding only the filled rows."""
-        rows = {k: v[: self.n].copy() for k, v in self.arrays().items()}
-        return RunBuffers(**rows, n=self.n, body_names=list(self.body_names))

@@ -66,10 +66,6 @@ class UnknownNameError(RRCError):
         super().__init__(text)
 
 
-class ReachError(RRCError):
-    """A target pose the arm cannot reach (no inverse-kinematics solution)."""
-
-
 class SolverFailure(RRCError):
     """A solver raised or returned something unusable; carries the step for the stop reason."""
 

@@ -18,7 +18,7 @@ import threading
 import uuid
 import warnings
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -278,22 +278,6 @@ def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, A
     compatibility and unused (the geometry comes from the bundled model). The same as
     `Recorder.begin(path, background=False).finish(info, buf, summary)`."""
     return Recorder.begin(path, background=False).finish(info, buf, summary)
-
-
-def preload() -> None:
-    """Start importing rerun on a background thread (a no-op if it is imported): the import
-    (~0.5 s) then overlaps with what the process does meanwhile."""
-    import sys
-
-    if "rerun" not in sys.modules:
-        threading.Thread(target=_import_rerun, name="rrc-import-rerun", daemon=True).start()
-
-
-def _import_rerun() -> None:
-    try:
-        import rerun  # noqa: F401
-    except Exception:
-        pass
 
 
 class Recorder:
@@ -766,7 +750,3 @@ def from_scan(sc: Scan, path: str | Path = "recording") -> tuple[RunInfo, RunBuf
 
 def _scalar(v: Any) -> Any:
     return v[0] if isinstance(v, list) and len(v) == 1 else v
-
-
-def info_dict(info: RunInfo) -> dict[str, Any]:
-    return asdict(info)

@@ -14,6 +14,7 @@ Then qdot = J_w^T (J_w J_w^T + lambda^2 I)^-1 v_w; with lambda = 0 it is J_w^-1 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +67,7 @@ class SigmaParams(DampedParams):
 
 
 def sigma_damping(sigma_min: float, lambda_max: float, epsilon: float) -> float:
-    return lambda_max * float(np.sqrt(1.0 - (sigma_min / epsilon) ** 2)) if sigma_min < epsilon else 0.0
+    return lambda_max * math.sqrt(1.0 - (sigma_min / epsilon) ** 2) if sigma_min < epsilon else 0.0
 
 
 @register("dls-sigma", SigmaParams,

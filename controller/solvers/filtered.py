@@ -11,12 +11,12 @@ only the near-singular ones lose accuracy.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..rotations import Array
+from .adaptive import sigma_damping
 from .base import Context, SolverResult, param
 from .closed_form import ClosedForm, DampedParams
 from .linalg import damped_factors
@@ -30,14 +30,9 @@ class FilteredParams(DampedParams):
 
 
 def filtered_damping(s: Array, lambda_max: float, epsilon: float, out: Array) -> Array:
-    """Per-direction lambda_i (6,) for singular values s (6,). Six scalars: a Python loop
-    (same IEEE operations, same bits) is several times cheaper than numpy calls on 6-vectors."""
-    inv_eps = 1.0 / epsilon
-    lam = []
-    for si in s.tolist():
-        r = si * inv_eps
-        lam.append(math.sqrt(max(1.0 - r * r, 0.0)) * lambda_max)
-    out[:] = lam
+    """Per-direction lambda_i (6,) for singular values s (6,): dls-sigma's law applied to each
+    direction. Six scalars: a Python loop is several times cheaper than numpy calls on 6-vectors."""
+    out[:] = [sigma_damping(si, lambda_max, epsilon) for si in s.tolist()]
     return out
 
 
