@@ -479,6 +479,30 @@ def _model() -> Any:
     return mujoco.MjModel.from_xml_path(str(resources.arm_path()))
 
 
+@lru_cache(maxsize=1)
+def _scene() -> Any:
+    """The scene every run simulates (the body poses are computed on it, as the run did)."""
+    return mujoco.MjModel.from_xml_path(str(resources.scene_path()))
+
+
+def body_poses(q: Array) -> tuple[list[str], Array, Array]:
+    """The moving bodies' names and world poses at joint angles q (m, 6): positions (m, B, 3)
+    and quaternions (m, B, 4) [x, y, z, w]. mj_kinematics with qpos = q on the run's scene,
+    which is what the run's MjData held at the step (bit for bit)."""
+    m = _scene()
+    d = mujoco.MjData(m)
+    names = [m.body(b).name for b in range(1, m.nbody)]
+    rows = len(q)
+    p, quat = np.empty((rows, m.nbody - 1, 3)), np.empty((rows, m.nbody - 1, 4))
+    qpos, xpos, xquat = d.qpos, d.xpos[1:], d.xquat[1:]
+    for k in range(rows):
+        qpos[:6] = q[k]
+        mujoco.mj_kinematics(m, d)
+        p[k] = xpos
+        quat[k] = xquat
+    return names, p, quat[:, :, [1, 2, 3, 0]]
+
+
 def world_steps(n: int, rate_hz: float) -> NDArray[np.intp]:
     """The control steps at which the 3D view is recorded: every k-th, k = rate / WORLD_RATE_HZ,
     and the last."""
@@ -488,17 +512,17 @@ def world_steps(n: int, rate_hz: float) -> NDArray[np.intp]:
 
 
 def _world(rec: Any, buf: RunBuffers, rate_hz: float, sv: Array, U: Array) -> None:
-    """The run's 3D data (the static geometry and glyph styles are in `_static_logs`)."""
+    """The run's 3D data (the static geometry and glyph styles are in `_static_logs`); the
+    body poses are computed here from the recorded joint angles (`body_poses`)."""
     import rerun as rr
 
     n = buf.n
     idx = world_steps(n, rate_hz)
     times = time_columns(idx, rate_hz)
-    for i, name in enumerate(buf.body_names):
-        if not n:
-            continue
+    names, body_p, body_q = body_poses(buf.q[idx])
+    for i, name in enumerate(names if n else []):
         base = f"world/robot/{name}"
-        bp, bq = buf.body_p[idx, i], buf.body_quat[idx, i][:, [1, 2, 3, 0]]
+        bp, bq = body_p[:, i], body_q[:, i]
         if np.array_equal(bp.min(axis=0), bp.max(axis=0)) and np.array_equal(bq.min(axis=0), bq.max(axis=0)):
             rec.log(base, rr.Transform3D(translation=bp[0], quaternion=bq[0]), static=True)  # a body that never moves
         else:

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
@@ -86,8 +87,9 @@ def test_entity_paths(runs):
     ch = _chunks(path)
     m = Arm().model
     expected = {s.entity for s in recording.SERIES}
-    expected |= {f"world/robot/{name}" for name in buf.body_names}
-    for b, name in zip(range(1, m.nbody), buf.body_names):
+    bodies = [m.body(b).name for b in range(1, m.nbody)]
+    expected |= {f"world/robot/{name}" for name in bodies}
+    for b, name in zip(range(1, m.nbody), bodies):
         expected |= {f"world/robot/{name}/{m.geom(int(g)).name}" for g in np.flatnonzero(m.geom_bodyid == b)}
     expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
                  "world/tool_path", "world/twist", "world/manipulability/ellipsoid", "world/manipulability/rotational_ellipsoid",
@@ -168,9 +170,30 @@ def test_recorded_3d_matches_run(runs):
     assert n < buf.n  # decimated
     _, p = _temporal(ch, "world/tool", "Transform3D:translation")
     np.testing.assert_allclose(np.asarray(p).reshape(n, 3), buf.tool_p[idx], atol=1e-6)
-    _, q = _temporal(ch, "world/robot/forearm_link", "Transform3D:quaternion")
-    i = buf.body_names.index("forearm_link")
-    np.testing.assert_allclose(np.asarray(q).reshape(n, 4), buf.body_quat[idx, i][:, [1, 2, 3, 0]], atol=1e-6)
+    # Body poses, computed by the recording from the joint angles: against a fresh MuJoCo
+    # forward pass per step, and the last link against the tool site the run itself measured
+    # (tool0 sits at the origin of wrist_3_link, unrotated).
+    arm = Arm()
+    m, d = arm.model, arm.data
+    assert int(m.site_bodyid[arm.site]) == m.body("wrist_3_link").id
+    assert np.array_equal(m.site_pos[arm.site], np.zeros(3)) and np.array_equal(m.site_quat[arm.site], [1, 0, 0, 0])
+    fore = m.body("forearm_link").id
+    ref_p, ref_q = [], []
+    for k in idx:
+        d.qpos[:6] = buf.q[k]
+        mujoco.mj_forward(m, d)
+        ref_p.append(d.xpos[fore].copy())
+        ref_q.append(d.xquat[fore][[1, 2, 3, 0]].copy())
+    _, bp = _temporal(ch, "world/robot/forearm_link", "Transform3D:translation")
+    _, bq = _temporal(ch, "world/robot/forearm_link", "Transform3D:quaternion")
+    np.testing.assert_allclose(np.asarray(bp).reshape(n, 3), ref_p, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(bq).reshape(n, 4), ref_q, atol=1e-6)
+    _, wp = _temporal(ch, "world/robot/wrist_3_link", "Transform3D:translation")
+    _, wq = _temporal(ch, "world/robot/wrist_3_link", "Transform3D:quaternion")
+    np.testing.assert_allclose(np.asarray(wp).reshape(n, 3), buf.tool_p[idx], atol=1e-6)
+    wq = np.asarray(wq, float).reshape(n, 4)
+    tq = buf.tool_quat[idx][:, [1, 2, 3, 0]]
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", wq, tq)), 1.0, atol=1e-6)  # the same rotation, up to sign
     _, v = _temporal(ch, "world/twist", "Arrows3D:vectors")
     v = np.asarray(v).reshape(n, 2, 3)
     np.testing.assert_allclose(v[:, 0], buf.twist_cmd[idx, :3] * recording.TWIST_LINEAR_SCALE, atol=1e-6)
