@@ -19,6 +19,7 @@ JOINT_NAMES = (
     "wrist_3_joint",
 )
 TOOL_SITE = "tool0"
+STATE_SIZE = 23  # q, qd, tool position, tool quaternion and its conjugate: the sensor block `Arm.state`
 
 
 class Arm:
@@ -28,6 +29,9 @@ class Arm:
     actuators are velocity servos (ctrl in [rad/s]) named like the joints. `J` (6, 6) is the
     world-frame geometric Jacobian of `tool0`, rows [linear; angular]; `p` (3,) and `R` (3, 3)
     (tool to world; `R_flat` the same as (9,)) are views into MjData, valid after `sense()`.
+    `state` (23,) is the model's sensor block, [q (6), qd (6), tool position (3), tool
+    orientation (4) w x y z, the world's orientation in the tool frame (4), its conjugate],
+    filled by MuJoCo with the kinematics; `tool_quat` and `tool_quat_conj` are views of it.
     """
 
     def __init__(self, scene: Path | None = None) -> None:
@@ -55,6 +59,27 @@ class Arm:
         self.p = self.data.site_xpos[self.site]
         self.R = self.data.site_xmat[self.site].reshape(3, 3)
         self.R_flat = self.data.site_xmat[self.site]  # (9,) row-major, the form mju_* take
+        self._check_sensors()
+        self.state = self.data.sensordata[:STATE_SIZE]
+        self.tool_quat = self.state[15:19]
+        self.tool_quat_conj = self.state[19:23]
+
+    def _check_sensors(self) -> None:
+        m = self.model
+        S = mujoco.mjtSensor
+        want = ([(S.mjSENS_JOINTPOS, mujoco.mjtObj.mjOBJ_JOINT, m.joint(n).id) for n in JOINT_NAMES]
+                + [(S.mjSENS_JOINTVEL, mujoco.mjtObj.mjOBJ_JOINT, m.joint(n).id) for n in JOINT_NAMES]
+                + [(S.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_SITE, self.site), (S.mjSENS_FRAMEQUAT, mujoco.mjtObj.mjOBJ_SITE, self.site),
+                   (S.mjSENS_FRAMEQUAT, mujoco.mjtObj.mjOBJ_BODY, 0)])
+        ref = [(-1, -1)] * 14 + [(int(mujoco.mjtObj.mjOBJ_SITE), self.site)]
+        got = [(int(m.sensor_type[i]), int(m.sensor_objtype[i]), int(m.sensor_objid[i])) for i in range(min(m.nsensor, len(want)))]
+        got_ref = [(int(m.sensor_reftype[i]) if m.sensor_refid[i] >= 0 else -1, int(m.sensor_refid[i])) for i in range(len(got))]
+        if (got != [(int(t), int(o), int(i)) for t, o, i in want] or got_ref != ref
+                or int(m.sensor_adr[len(want) - 1]) + 4 != STATE_SIZE):
+            raise ValueError("the model's first sensors must be jointpos and jointvel of the six arm joints (UR order), "
+                             "framepos and framequat of site tool0, and framequat of the world body relative to tool0")
+        if np.any(m.sensor_noise[: len(want)] != 0):
+            raise ValueError("the arm's state sensors must have no noise")
 
     def reset(self, q: Array) -> None:
         """Place the arm at rest at q (6,) [rad] and compute its kinematics."""

@@ -8,7 +8,7 @@ quaternions [w, x, y, z].
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -35,6 +35,12 @@ class RunInfo:
     stop_reason: str = ""
 
 
+# Column layout of the two packed per-step arrays the loop writes (one copy each per step).
+STATE_COLUMNS = {"q": (0, 6), "qd": (6, 12), "tool_p": (12, 15), "tool_quat": (15, 19)}  # of Arm.state, the sensors
+CONTROL_COLUMNS = {"error": (0, 6), "twist_cmd": (6, 12), "J": (12, 48), "qdot_cmd": (48, 54), "damping_dir": (54, 60)}
+STATE_SIZE, CONTROL_SIZE = 23, 60  # state: then the tool quaternion's conjugate (19:23)
+
+
 @dataclass
 class RunBuffers:
     """Shapes with N control steps (only the first `n` rows are filled):
@@ -42,12 +48,17 @@ class RunBuffers:
     t (N,) [s]; q, qd (N, 6) measured joint positions [rad] and speeds [rad/s];
     qdot_cmd (N, 6) commanded speeds [rad/s]; tool_p, target_p (N, 3) [m];
     tool_quat, target_quat (N, 4); twist_cmd (N, 6) commanded twist [m/s, rad/s];
-    pos_error (N,) [m], rot_error (N,) [rad]; J (N, 6, 6); solver record: ok, status,
-    damping (the largest lambda applied), damping_dir (N, 6) (lambda per singular direction),
-    alpha, iterations, solve_time_us (controller time per step [us], physics
-    excluded); body_p (N, B, 3), body_quat (N, B, 4) for the 3D view.
+    error (N, 6) the law's pose error [p_d - p; log(R_d R^T)] [m, rad]; pos_error (N,) [m],
+    rot_error (N,) [rad] its norms; J (N, 6, 6); solver record: ok, status, damping (the
+    largest lambda applied), damping_dir (N, 6) (lambda per singular direction), alpha,
+    iterations, solve_time_us (controller time per step [us], physics excluded).
     Derived after the run: sigma (N, 6) singular values of J (descending), yoshikawa,
     condition (N,), factors (N, 3) = [sin(theta3), sin(theta5), shoulder factor] [-, -, m].
+
+    The loop writes each step as two rows: `state` (N, 23), the arm's sensor block (see
+    STATE_COLUMNS), and `control` (N, 60), the law's and solver's outputs (CONTROL_COLUMNS).
+    The per-quantity fields above them are views of those two arrays (strided, not
+    C-contiguous: np.ascontiguousarray where a consumer needs it).
     """
 
     t: Array
@@ -59,6 +70,7 @@ class RunBuffers:
     target_p: Array
     target_quat: Array
     twist_cmd: Array
+    error: Array
     pos_error: Array
     rot_error: Array
     J: Array
@@ -69,31 +81,35 @@ class RunBuffers:
     alpha: Array
     iterations: NDArray[np.int64]
     solve_time_us: Array
-    body_p: Array
-    body_quat: Array
     sigma: Array
     yoshikawa: Array
     condition: Array
     factors: Array
+    state: Array
+    control: Array
     n: int = 0
-    body_names: list[str] = field(default_factory=list)
 
     @classmethod
-    def allocate(cls, steps: int, bodies: int) -> RunBuffers:
+    def allocate(cls, steps: int, bodies: int = 0) -> RunBuffers:
+        """`bodies` is ignored (body poses are not buffered: the recording derives them from q)."""
         # np.full writes every page now, so the loop never faults in fresh memory and the
         # process's resident size is flat while it runs (np.zeros would map pages lazily).
         def z(shape: int | tuple[int, ...], dtype: type = np.float64) -> NDArray[Any]:
             return np.full(shape, 0, dtype=dtype)
 
+        state, control = z((steps, STATE_SIZE)), z((steps, CONTROL_SIZE))
+        views: dict[str, Any] = {k: state[:, a:b] for k, (a, b) in STATE_COLUMNS.items()}
+        views.update({k: control[:, a:b] for k, (a, b) in CONTROL_COLUMNS.items()})
+        views["J"] = views["J"].reshape(steps, 6, 6)  # a view: the 36 columns are adjacent
         return cls(
-            t=z(steps), q=z((steps, 6)), qd=z((steps, 6)), qdot_cmd=z((steps, 6)),
-            tool_p=z((steps, 3)), tool_quat=z((steps, 4)), target_p=z((steps, 3)), target_quat=z((steps, 4)),
-            twist_cmd=z((steps, 6)), pos_error=z(steps), rot_error=z(steps), J=z((steps, 6, 6)),
-            ok=np.ones(steps, dtype=bool), status=z(steps, dtype=np.int64), damping=z(steps), damping_dir=z((steps, 6)), alpha=np.ones(steps),
+            t=z(steps), target_p=z((steps, 3)), target_quat=z((steps, 4)), pos_error=z(steps), rot_error=z(steps),
+            ok=np.ones(steps, dtype=bool), status=z(steps, dtype=np.int64), damping=z(steps), alpha=np.ones(steps),
             iterations=z(steps, dtype=np.int64), solve_time_us=z(steps),
-            body_p=z((steps, bodies, 3)), body_quat=z((steps, bodies, 4)),
             sigma=z((steps, 6)), yoshikawa=z(steps), condition=z(steps), factors=z((steps, 3)),
+            state=state, control=control, **views,
         )
 
     def arrays(self) -> dict[str, NDArray[Any]]:
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
+        """The per-quantity arrays by field name (not the packed `state` and `control`)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if isinstance(getattr(self, f.name), np.ndarray) and f.name not in ("state", "control")}

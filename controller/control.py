@@ -3,10 +3,14 @@
     v = v_d + K e,   e = [p_d - p;  log(R_d R^T)],   K = diag(k_p I3, k_o I3)
 
 e is in the world frame: the orientation error is the rotation vector taking the current
-orientation to the target one.
+orientation to the target one, the short way round. With quaternions, log(q_d conj(q)): MuJoCo's
+mju_subQuat(res, a, b) solves b exp(res) = a, so with a = conj(q) and b = conj(q_d) it gives
+exp(res) = q_d conj(q), the error in the world frame, in one call.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -15,35 +19,38 @@ from .rotations import Array
 
 
 class ControlLaw:
-    """Preallocated evaluation of the law; `twist` writes into `self.v` (6,), the error into
-    `self.e` (6,) and the current tool orientation into `self.quat` (4,) [w x y z].
+    """The law bound to the tool pose it reads: p (3,) [m] and conj(q) (4,) [w x y z], the
+    conjugate of the tool orientation (world frame), views that the simulator keeps up to date
+    (MjData's sensors).
 
-    It runs once per control step, so it allocates nothing: every call writes into arrays
-    (and views of them) made here."""
+    `twist(p_d, conj_quat_d, v_d)` (target position (3,), conjugate of the target orientation
+    (4,), target twist (6,)) writes the error e (6,) into `out[:6]` and the commanded twist v
+    (6,) into `out[6:]`, and returns the view of v. It runs once per control step and allocates nothing; its arrays are bound
+    as closure variables, because attribute lookups per call would cost as much as the
+    arithmetic.
+    """
 
-    def __init__(self, gain_position: float, gain_orientation: float) -> None:
+    def __init__(self, gain_position: float, gain_orientation: float, p: Array, quat_conj: Array,
+                 out: Array | None = None) -> None:
         self.kp = gain_position
         self.ko = gain_orientation
         self.K = np.array([gain_position] * 3 + [gain_orientation] * 3)  # diag(K) [1/s]
-        self.v = np.zeros(6)
-        self.e = np.zeros(6)
-        self.quat = np.zeros(4)
-        self._e_p, self._e_r = self.e[:3], self.e[3:]
-        self._qi = np.zeros(4)
-        self._conj = np.array([1.0, -1.0, -1.0, -1.0])  # q * conj = the conjugate, as mju_negQuat
-        self._qe = np.zeros(4)
+        self.out = np.zeros(12) if out is None else out
+        if self.out.shape != (12,):
+            raise ValueError("out must have shape (12,)")
+        self.e, self.v = self.out[:6], self.out[6:]
+        self.twist = self._bind(p, quat_conj)
 
-    def twist(self, p: Array, R: Array, p_d: Array, quat_d: Array, v_d: Array) -> Array:
-        """p (3,), R (3, 3) or (9,) row-major current tool pose; p_d (3,), quat_d (4,)
-        [w x y z] target pose; v_d (6,) target twist. Returns v (6,) and leaves the error in
-        `self.e` (6,)."""
-        np.subtract(p_d, p, out=self._e_p)
-        mujoco.mju_mat2Quat(self.quat, R if R.ndim == 1 else R.ravel())
-        np.multiply(self.quat, self._conj, out=self._qi)
-        mujoco.mju_mulQuat(self._qe, quat_d, self._qi)
-        if self._qe[0] < 0.0:  # the short way round
-            np.negative(self._qe, out=self._qe)
-        mujoco.mju_quat2Vel(self._e_r, self._qe, 1.0)
-        np.multiply(self.e, self.K, out=self.v)
-        np.add(self.v, v_d, out=self.v)
-        return self.v
+    def _bind(self, p: Array, quat_conj: Array) -> Callable[[Array, Array, Array], Array]:
+        e, v, K = self.e, self.v, self.K
+        e_p, e_r = e[:3], e[3:]
+        subtract, multiply, add, sub_quat = np.subtract, np.multiply, np.add, mujoco.mju_subQuat
+
+        def twist(p_d: Array, conj_quat_d: Array, v_d: Array) -> Array:
+            subtract(p_d, p, out=e_p)
+            sub_quat(e_r, quat_conj, conj_quat_d)  # conj(q_d) exp(e_r) = conj(q): exp(e_r) = q_d conj(q)
+            multiply(e, K, out=v)
+            add(v, v_d, out=v)
+            return v
+
+        return twist

@@ -3,10 +3,10 @@
 Everything that can be done once is done before the loop: the targets of every step are
 sampled from the trajectory in one vectorised call, the solver is built and warmed, and the
 buffers are allocated. Each step then reads the state, forms the twist, solves, commands and
-steps the physics, and writes one row; what can wait (the error norms) is computed after the
-loop in one vectorised pass. Every array the step touches is bound to a local name before the
-loop, so that the step allocates no array data (only the target rows' views, a few hundred
-bytes); benchmarks/bench_step.py measures its cost.
+steps the physics, and records two rows; what can wait (the error norms, the solver's scalars
+as arrays) is done after the loop in one vectorised pass. The step makes no array data and
+few Python calls (about twenty, each costing more than the arithmetic it does on 6-vectors);
+benchmarks/bench_step.py measures its cost.
 """
 
 from __future__ import annotations
@@ -15,16 +15,24 @@ import math
 import time
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from . import kinematics, manipulability, solvers
 from .arm import Arm
-from .buffers import RunBuffers, RunInfo
+from .buffers import CONTROL_COLUMNS, RunBuffers, RunInfo
 from .control import ControlLaw
 from .errors import ScenarioError, SolverFailure
 from .rotations import matrix_to_quat
 from .scenario import Scenario
 from .trajectory import Trajectory
+
+BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _rebound(result: solvers.SolverResult, solver: Any, qdot: np.ndarray, damping_dir: np.ndarray) -> bool:
+    """True if the solver replaced its result, or the result's bound arrays, during the run."""
+    return solver.result is not result or result.qdot is not qdot or result.damping_dir is not damping_dir
 
 
 def joint_limits(scn: Scenario, arm: Arm) -> solvers.JointLimits:
@@ -78,7 +86,6 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     dt = 1.0 / ctl.control_rate_hz
     substeps = ctl.substeps
     solver_obj = solvers.make(name, params, solvers.Context(limits, dt))
-    law = ControlLaw(ctl.gain_position, ctl.gain_orientation)
 
     arm.reset(q0)
     traj = Trajectory(scn.segments, arm.p.copy(), arm.R.copy())
@@ -88,8 +95,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     target_quat = matrix_to_quat(target.R)
     target_twist = np.concatenate([target.v, target.w], axis=1)
 
-    buf = RunBuffers.allocate(steps, len(arm.body_ids))
-    buf.body_names = arm.body_names
+    buf = RunBuffers.allocate(steps)
     buf.t[:] = times
     buf.target_p[:] = target.p
     buf.target_quat[:] = target_quat
@@ -100,59 +106,60 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
         control_rate_hz=ctl.control_rate_hz, joint_lower=limits.lower.tolist(),
         joint_upper=limits.upper.tolist(), velocity_limit=limits.velocity.tolist(),
     )
-    # The loop body touches only these names: arrays and views made once, here (a view of
-    # MjData stays valid: MuJoCo never moves its arrays), so that a step allocates nothing.
-    q, qd, p, R, J = arm.q, arm.qd, arm.p, arm.R_flat, arm.J
-    bodies = slice(int(arm.body_ids[0]), int(arm.body_ids[-1]) + 1)  # consecutive ids: a view, not a copy
-    body_xpos, body_xquat = arm.data.xpos[bodies], arm.data.xquat[bodies]
-    target_p = target.p
-    # The law's e per step (the error norms are taken after the loop); np.full touches every
-    # page now, as RunBuffers.allocate does, so memory stays flat during the run.
-    error = np.full((steps, 6), 0.0)
-    zero6 = np.zeros(6)  # x . 0 is 0 when every x_i is finite and NaN otherwise: one call
-    b_q, b_qd, b_qdot, b_tool_p, b_tool_quat, b_twist = buf.q, buf.qd, buf.qdot_cmd, buf.tool_p, buf.tool_quat, buf.twist_cmd
-    b_J, b_ok, b_status, b_damping, b_alpha, b_iter = buf.J, buf.ok, buf.status, buf.damping, buf.alpha, buf.iterations
-    b_damping_dir = buf.damping_dir
-    b_time, b_body_p, b_body_quat = buf.solve_time_us, buf.body_p, buf.body_quat
-    tool_quat, e = law.quat, law.e
-    solve, twist, sense, act = solver_obj.solve, law.twist, arm.sense, arm.act
+    # A step is recorded as two row copies: the arm's sensor block (q, qd, tool pose: MuJoCo
+    # fills it) and `row`, where the law writes e and v, mj_jacSite writes J and the solver
+    # writes qdot and its damping (its result is bound to these views). The solver's scalars
+    # go into Python lists, cheaper per step than numpy scalar writes. Everything the loop
+    # touches is bound to a local name here: a view of MjData stays valid (MuJoCo never moves
+    # its arrays), and the per-step target rows are lists of views, so that a step allocates
+    # no array data.
+    m, d, site = arm.model, arm.data, arm.site
+    sensors = arm.state
+    q, p = sensors[0:6], sensors[12:15]
+    row = np.zeros(buf.control.shape[1])
+    cols = CONTROL_COLUMNS
+    J = row[slice(*cols["J"])].reshape(6, 6)
+    Jp, Jr = J[:3], J[3:]
+    result = solver_obj.result
+    result.bind(row[slice(*cols["qdot_cmd"])], row[slice(*cols["damping_dir"])])
+    qdot, damping_dir, ctrl = result.qdot, result.damping_dir, arm.ctrl
+    law = ControlLaw(ctl.gain_position, ctl.gain_orientation, p, arm.tool_quat_conj, out=row[0:12])
+    target_p, target_q, target_v = list(target.p), list(target_quat * [1.0, -1.0, -1.0, -1.0]), list(target_twist)
+    state_rows, control_rows = buf.state, buf.control
+    l_ok, l_status, l_damping = [True] * steps, [0] * steps, [0.0] * steps
+    l_alpha, l_iter, l_time = [1.0] * steps, [0] * steps, [0.0] * steps
+    solve, twist = solver_obj.solve, law.twist
+    step1, step2, mj_step, jac = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
+    norm, copyto, isfinite = mujoco.mju_norm, np.copyto, math.isfinite
+    more = range(substeps - 1)
+    warnings = [arm.data.warning[w] for w in BAD_STATE_WARNINGS]
     clock = time.perf_counter
     n = 0
     try:
         for k in range(steps):
-            sense()
+            # mj_step1 computes everything that depends on positions and velocities (the
+            # sensors too); mj_step2 after the command finishes the same physics step.
+            step1(m, d)
+            jac(m, d, Jp, Jr, site)
             t0 = clock()
-            v = twist(p, R, target_p[k], target_quat[k], target_twist[k])
+            v = twist(target_p[k], target_q[k], target_v[k])
             try:
                 res = solve(J, v, q)
             except Exception as exc:  # any solver bug becomes a clean stop
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} raised {type(exc).__name__}: {exc}") from exc
-            qdot = res.qdot
-            elapsed = clock() - t0
-            if not math.isfinite(qdot.dot(zero6)):
+            l_time[k] = clock() - t0
+            if res is not result:
+                raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} returned a result other than its own `result`")
+            if not isfinite(norm(qdot)):  # NaN or inf anywhere
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} returned a non-finite command")
-            # One row of the buffers.
-            b_q[k] = q
-            b_qd[k] = qd
-            b_qdot[k] = qdot
-            b_tool_p[k] = p
-            b_tool_quat[k] = tool_quat
-            b_twist[k] = v
-            error[k] = e
-            b_J[k] = J
-            b_ok[k] = res.ok
-            b_status[k] = res.status
-            b_damping[k] = res.damping
-            b_damping_dir[k] = res.damping_dir
-            b_alpha[k] = res.alpha
-            b_iter[k] = res.iterations
-            b_time[k] = elapsed
-            b_body_p[k] = body_xpos
-            b_body_quat[k] = body_xquat
+            state_rows[k] = sensors
+            control_rows[k] = row
+            l_ok[k], l_status[k], l_damping[k], l_alpha[k], l_iter[k] = res.ok, res.status, res.damping, res.alpha, res.iterations
             n = k + 1
-            act(qdot, substeps)
-            if not (math.isfinite(q.dot(zero6)) and math.isfinite(qd.dot(zero6))):
-                raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): the simulation diverged (non-finite state)")
+            copyto(ctrl, qdot)
+            step2(m, d)
+            for _ in more:
+                mj_step(m, d)
             if stop_check is not None and (reason := stop_check()):
                 info.stop_reason = f"step {k} (t = {times[k]:.3f} s): {reason}"
                 break
@@ -160,11 +167,26 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
             info.completed = True
     except SolverFailure as exc:
         info.stop_reason = str(exc)
+    if _rebound(result, solver_obj, qdot, damping_dir):  # a solver bug: what was recorded is not what it returned
+        raise RuntimeError(f"solver {name} rebound its result arrays during the run: qdot_cmd and damping_dir were not recorded")
+    # MuJoCo resets the state when it meets a NaN or huge position, velocity or acceleration,
+    # and counts a warning: then the run's later steps are not the physics the commands asked for.
+    bad = [(w, warnings[i].number) for i, w in enumerate(BAD_STATE_WARNINGS) if warnings[i].number]
+    if bad:
+        info.completed = False
+        info.stop_reason = (info.stop_reason + "; " if info.stop_reason else "") + (
+            "the simulation diverged: MuJoCo reset the state (" + ", ".join(f"{w.name} x {c}" for w, c in bad) + ")")
     buf.n = n
-    b_time[:n] *= 1e6  # [s] -> [us]
+    buf.ok[:n] = l_ok[:n]
+    buf.status[:n] = l_status[:n]
+    buf.damping[:n] = l_damping[:n]
+    buf.alpha[:n] = l_alpha[:n]
+    buf.iterations[:n] = l_iter[:n]
+    buf.solve_time_us[:n] = l_time[:n]
+    buf.solve_time_us[:n] *= 1e6  # [s] -> [us]
     # |e_p|, |e_r| summed in the order x, y, z; float_power squares with pow(), as the
     # per-step code (`x ** 2` of a float64 scalar) did, where np.square can differ by an ulp.
-    e2 = np.float_power(error[:n], 2.0)
+    e2 = np.float_power(buf.error[:n], 2.0)
     buf.pos_error[:n] = np.sqrt(e2[:, 0] + e2[:, 1] + e2[:, 2])
     buf.rot_error[:n] = np.sqrt(e2[:, 3] + e2[:, 4] + e2[:, 5])
     manipulability.derive(buf)

@@ -188,6 +188,30 @@ def test_site_pose_equals_fk(model: mujoco.MjModel, data: mujoco.MjData) -> None
         assert rot_angle(data.site_xmat[site].reshape(3, 3), T[:3, :3]) < 1e-9  # rad
 
 
+def test_state_sensors_are_the_joint_state_and_the_tool_pose(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """The sensor block the loop records, Arm.state: [q, qd, tool position, tool quaternion,
+    its conjugate], filled by mj_step1 from the state the step starts from."""
+    from controller.arm import STATE_SIZE, Arm
+
+    arm = Arm()
+    assert arm.state.shape == (STATE_SIZE,) and np.shares_memory(arm.state, arm.data.sensordata)
+    rng = np.random.default_rng(21)
+    for q in random_q(model, rng, 50):
+        arm.data.qpos[:] = q
+        arm.data.qvel[:] = rng.normal(size=6)
+        mujoco.mj_step1(arm.model, arm.data)
+        s = arm.state
+        assert np.array_equal(s[0:6], arm.data.qpos) and np.array_equal(s[6:12], arm.data.qvel)
+        T = kin.fk(q)
+        assert np.linalg.norm(s[12:15] - T[:3, 3]) < 1e-9  # m
+        w, x, y, z = s[15:19]
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        assert rot_angle(R, T[:3, :3]) < 1e-9  # rad
+        np.testing.assert_allclose(s[19:23], s[15:19] * [1, -1, -1, -1], rtol=0, atol=1e-15)
+
+
 def test_body_frames_equal_dh(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in BODIES]
     base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")

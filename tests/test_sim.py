@@ -77,3 +77,52 @@ def test_summaries_are_bit_identical_run_after_run():
     for key in metrics.TIMING_KEYS:
         a.pop(key), b.pop(key)
     assert a == b
+
+
+def test_each_step_records_the_state_it_started_from_and_the_command_it_gave():
+    """The two packed rows per step: the sensor block is the state the law read (the error
+    recorded is target - recorded tool position), the commanded qdot is what the solver gives
+    on the recorded J and twist, and the per-quantity fields are views of the rows."""
+    from controller import solvers
+
+    scn = scenario.load("circle", overrides={"segments.1.duration": "0.5"})
+    info, buf = sim.run(scn, "dls")
+    n = buf.n
+    assert info.completed and n > 100
+    assert np.shares_memory(buf.q, buf.state) and np.shares_memory(buf.J, buf.control)
+    np.testing.assert_array_equal(buf.error[:n, :3], buf.target_p[:n] - buf.tool_p[:n])
+    np.testing.assert_allclose(np.linalg.norm(buf.error[:n, :3], axis=1), buf.pos_error[:n], rtol=1e-15)
+    # The next step's measured q is this step's integrated by MuJoCo: q_{k+1} - q_k = dt qd_{k+1}
+    # (semi-implicit Euler, one physics step per control step here).
+    dt = 1.0 / scn.controller.control_rate_hz
+    np.testing.assert_allclose(np.diff(buf.q[:n], axis=0), dt * buf.qd[1:n], atol=1e-12)
+    twin = solvers.make("dls", scn.controller.params, solvers.Context(sim.joint_limits(scn, sim.Arm()), dt))
+    for k in range(0, n, 37):
+        np.testing.assert_array_equal(twin.solve(buf.J[k].copy(), buf.twist_cmd[k].copy(), buf.q[k].copy()).qdot, buf.qdot_cmd[k])
+
+
+def test_a_state_reset_by_mujoco_marks_the_run_diverged(monkeypatch):
+    """MuJoCo resets the state when a velocity turns NaN (and counts a warning); the run must
+    then be reported incomplete, as diverged, not passed off as complete."""
+    made = []
+
+    class Recorded(sim.Arm):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            made.append(self)
+
+    monkeypatch.setattr(sim, "Arm", Recorded)
+    steps = []
+
+    def poison() -> str:
+        steps.append(1)
+        if len(steps) == 20:
+            made[-1].data.qvel[2] = np.nan
+        return ""
+
+    scn = scenario.load("circle", overrides={"segments.1.duration": "0.2"})
+    info, buf = sim.run(scn, "dls", stop_check=poison)
+    assert not info.completed
+    assert "diverged" in info.stop_reason and "mjWARN_BADQVEL" in info.stop_reason
+    healthy, _ = sim.run(scn, "dls")
+    assert healthy.completed and healthy.stop_reason == ""

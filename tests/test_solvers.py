@@ -522,6 +522,37 @@ def test_no_nan_anywhere(rng: np.random.Generator, name: str) -> None:
                     assert np.abs(r.qdot).max() <= math.pi
 
 
+@pytest.mark.parametrize("name", ALL)
+def test_results_written_in_place_into_bound_arrays(rng: np.random.Generator, name: str) -> None:
+    """sim.run binds each solver's result to views of its per-step record (SolverResult.bind)
+    and records those: every solver must return its own `result`, written in place, with the
+    same numbers as an unbound twin fed the same steps."""
+    variants = [{}] + ([{"speed_scaling": "uniform", "approach": "on"}] if name in CLOSED_FORM else [{"accel_limit": 20.0}])
+    for changes in variants:
+        bound, free = make(name, **changes), make(name, **changes)
+        row = np.full(12, -7.0)
+        qdot, damping_dir = row[:6], row[6:]
+        bound.result.bind(qdot, damping_dir)
+        assert np.array_equal(damping_dir, free.result.damping_dir)  # bind keeps the current values
+        for J in [kin.jacobian_explicit(q) for q in random_q(rng, 6)] + near_singular(rng):
+            v, q = 3 * rng.normal(size=6), rng.uniform(-1, 1, 6)
+            r, r_free = bound.solve(J, v, q), free.solve(J, v, q)
+            assert r is bound.result and r.qdot is qdot and r.damping_dir is damping_dir, (name, changes)
+            assert np.array_equal(qdot, r_free.qdot) and np.array_equal(damping_dir, r_free.damping_dir), (name, changes)
+
+
+def test_dls_without_damping_on_a_singular_jacobian_is_the_pseudo_inverse() -> None:
+    """lambda = 0 and J singular: J J^T has no Cholesky factor; the least-squares fallback gives
+    the minimum-norm solution J^+ v."""
+    s = make("dls", damping=0.0, speed_scaling="off")
+    rng = np.random.default_rng(5)
+    for J in singular_jacobians():
+        v = rng.normal(size=6)
+        r = s.solve(J, v, np.zeros(6))
+        ref = np.linalg.pinv(J, rcond=1e-10) @ v
+        assert np.abs(r.qdot - ref).max() < 1e-6 * max(1.0, np.abs(ref).max())  # rad/s
+
+
 @pytest.fixture(scope="module")
 def circle_run() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The circle scenario run with `inverse`: every step's J, commanded twist and qdot."""

@@ -63,6 +63,15 @@ class SolverResult:
     iterations: int = 0
     backend_time_us: float = 0.0
 
+    def bind(self, qdot: Array, damping_dir: Array) -> None:
+        """Make `qdot` and `damping_dir` (6,) each the result's arrays, with their current
+        values: the simulator passes views of its per-step record, so that recording a step
+        copies them along with the rest in one row. Solvers write both in place, never rebind
+        them (tests/test_solvers.py checks every registered solver)."""
+        qdot[:] = self.qdot
+        damping_dir[:] = self.damping_dir
+        self.qdot, self.damping_dir = qdot, damping_dir
+
     def set_damping(self, lam: float) -> None:
         """Record one uniform damping lambda [m]."""
         self.damping = lam
@@ -70,7 +79,10 @@ class SolverResult:
 
 
 class Solver(Protocol):
-    """Maps a commanded twist to joint velocities."""
+    """Maps a commanded twist to joint velocities. `solve` returns `result`, the solver's one
+    SolverResult, updated in place."""
+
+    result: SolverResult
 
     def solve(self, J: Array, v: Array, q: Array) -> SolverResult:
         """J (6, 6): world-frame geometric Jacobian of the tool point, rows [linear; angular];

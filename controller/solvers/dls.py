@@ -8,14 +8,15 @@ J is. The price is a tracking error everywhere, also far from singularities.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import cast
 
+import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from ..rotations import Array
-from .base import Context, SolverResult, param
+from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
 from .registry import register
 
@@ -25,14 +26,18 @@ class DLSParams(DampedParams):
     damping: float = param(0.05, "m", "lambda, fixed damping", minimum=0.0)
 
 
+# Smallest Cholesky pivot of J J^T + lambda^2 I [m^2] taken as positive: below it (a singular
+# value below ~3e-8 m with lambda ~ 0) the factor would carry rounding noise as 1/pivot.
+PIVOT_MIN = 1e-15
+
+
 class DampedSolve:
     """out (6,) = J^T (J J^T + lam^2 I)^-1 v, with its scratch made once.
 
-    The per-step cost is four small calls (J J^T, its diagonal, the Cholesky solve, J^T y):
-    the diagonal is a strided view made here (`A.flat[::7] += x` builds an iterator and a
-    temporary each call), and LAPACK's dposv (dpotrf then dpotrs in one call) factors A and
-    solves into y in place (A is symmetric, so its Fortran-ordered view A.T is the same
-    matrix and f2py needs no copy)."""
+    Five MuJoCo calls (A = J J^T, its diagonal + lam^2, the Cholesky factor, the solve, J^T y):
+    mju_* functions run plain C loops sized for such small matrices, with less call overhead
+    than numpy's or LAPACK's wrappers, and allocate nothing. The diagonal is a strided view made
+    here. A numerically singular (lam ~ 0 and J singular) falls back to least squares."""
 
     def __init__(self) -> None:
         self.A = np.empty((6, 6))
@@ -41,15 +46,15 @@ class DampedSolve:
 
     def __call__(self, J: Array, v: Array, lam: float, out: Array) -> Array:
         A, y = self.A, self._y
-        np.dot(J, J.T, out=A)
+        mujoco.mju_mulMatMatT(A, J, J)
         np.add(self._diag, lam * lam, out=self._diag)
-        y[:] = v
-        _, y, info = lapack.dposv(A.T, y, lower=False, overwrite_a=True, overwrite_b=True)
-        if info != 0:  # J J^T singular and no damping: least squares (A was overwritten: rebuild)
+        if mujoco.mju_cholFactor(A, PIVOT_MIN) == 6:
+            mujoco.mju_cholSolve(y, A, v)
+        else:  # singular: least squares on the rebuilt A (the factorisation overwrote it)
             np.dot(J, J.T, out=A)
             np.add(self._diag, lam * lam, out=self._diag)
-            y = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
-        np.dot(J.T, y, out=out)
+            y[:] = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
+        mujoco.mju_mulMatTVec(out, J, y)
         return out
 
 
@@ -60,6 +65,35 @@ class DLS(ClosedForm):
         self.lam = params.damping
         self._solve = DampedSolve()
         self.result.set_damping(self.lam)  # constant: recorded once, not per step
+        # With unit weights and no approach scaling (the defaults) the frame of ClosedForm.solve
+        # does nothing but call _core: then `solve` is the damped solve and the cap alone.
+        if self.unweighted and not self.safety.approach:
+            self.solve = self._direct()  # type: ignore[method-assign, assignment]
+
+    def _direct(self) -> Callable[[Array, Array, Array], SolverResult]:
+        """`solve` as a closure over its arrays: DampedSolve inlined, for the per-call overhead."""
+        r, ds, safety = self.result, self._solve, self.safety
+        A, diag, y, lam, lam2 = ds.A, ds._diag, ds._y, self.lam, self.lam * self.lam
+        uniform, norm_ok, cap = safety.uniform, safety._norm_ok, safety.cap
+        mul_mat_mat_t, chol, chol_solve, mul_mat_t_vec = (mujoco.mju_mulMatMatT, mujoco.mju_cholFactor,
+                                                          mujoco.mju_cholSolve, mujoco.mju_mulMatTVec)
+        add, norm, OK = np.add, mujoco.mju_norm, Status.OK
+
+        def solve(J: Array, v: Array, q: Array) -> SolverResult:
+            r.ok, r.status, r.alpha = True, OK, 1.0
+            qdot = r.qdot
+            mul_mat_mat_t(A, J, J)
+            add(diag, lam2, out=diag)
+            if chol(A, PIVOT_MIN) == 6:
+                chol_solve(y, A, v)
+                mul_mat_t_vec(qdot, J, y)
+            else:
+                ds(J, v, lam, qdot)
+            if uniform and norm(qdot) > norm_ok:
+                cap(r)
+            return r
+
+        return solve
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         self._solve(Jw, vw, self.lam, r.qdot)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from ..errors import ScenarioError
@@ -62,6 +63,9 @@ class Safety:
         self._neg_vmax = -self.vmax
         # Equal limits (the common case): the fastest joint is the largest |qdot_i|, no divide.
         self._vmax_uniform = float(self.vmax[0]) if np.all(self.vmax == self.vmax[0]) else 0.0
+        # |qdot|_2 >= max_i |qdot_i|: a 2-norm below the smallest limit (less a margin for the
+        # rounding of the norm) proves that no joint is over, in one call.
+        self._norm_ok = float(self.vmax.min()) * (1.0 - 1e-9)
         self._t = np.zeros(6)
         self.w = weights
         self.m = np.zeros(6)
@@ -99,6 +103,8 @@ class Safety:
 
     def cap(self, r: SolverResult) -> None:
         """Uniform scaling of r.qdot to the joint speed limits."""
+        if mujoco.mju_norm(r.qdot) <= self._norm_ok:  # the common case; False for NaN too
+            return
         # ratio = max_i |qdot_i| / limit_i, taken over a Python list: a numpy reduction over six
         # numbers costs several times more. Dividing by one positive limit commutes with the max.
         if self._vmax_uniform:

@@ -92,4 +92,26 @@
     <velocity name="wrist_2_joint" joint="wrist_2_joint" kv="19.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-28 28"/>
     <velocity name="wrist_3_joint" joint="wrist_3_joint" kv="16.0" ctrllimited="true" ctrlrange="-3.141592653589793 3.141592653589793" forcelimited="true" forcerange="-28 28"/>
   </actuator>
+  <!-- The state the controller reads each step, in one contiguous sensordata block of 23:
+       q (6) [rad], qd (6) [rad/s], tool0 position (3) [m] and orientation (4) [w x y z] in the world
+       frame, and the world's orientation in the tool frame (4), the conjugate of the tool's, with
+       which one mju_subQuat gives the orientation error in the world frame. MuJoCo fills the block
+       in mj_step1, so one copy per step records the whole measured state. -->
+  <sensor>
+    <jointpos name="q_shoulder_pan_joint" joint="shoulder_pan_joint"/>
+    <jointpos name="q_shoulder_lift_joint" joint="shoulder_lift_joint"/>
+    <jointpos name="q_elbow_joint" joint="elbow_joint"/>
+    <jointpos name="q_wrist_1_joint" joint="wrist_1_joint"/>
+    <jointpos name="q_wrist_2_joint" joint="wrist_2_joint"/>
+    <jointpos name="q_wrist_3_joint" joint="wrist_3_joint"/>
+    <jointvel name="qd_shoulder_pan_joint" joint="shoulder_pan_joint"/>
+    <jointvel name="qd_shoulder_lift_joint" joint="shoulder_lift_joint"/>
+    <jointvel name="qd_elbow_joint" joint="elbow_joint"/>
+    <jointvel name="qd_wrist_1_joint" joint="wrist_1_joint"/>
+    <jointvel name="qd_wrist_2_joint" joint="wrist_2_joint"/>
+    <jointvel name="qd_wrist_3_joint" joint="wrist_3_joint"/>
+    <framepos name="tool0_pos" objtype="site" objname="tool0"/>
+    <framequat name="tool0_quat" objtype="site" objname="tool0"/>
+    <framequat name="world_in_tool0" objtype="body" objname="world" reftype="site" refname="tool0"/>
+  </sensor>
 </mujoco>
