@@ -143,16 +143,26 @@ def _run(args: argparse.Namespace) -> int:
     def on_signal(signum: int, frame: Any) -> None:
         stop["reason"] = f"interrupted by {signal.Signals(signum).name}"
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        info, buf = sim.run(scn, name, params, stop_check=lambda: stop["reason"])
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-    summ = metrics.summary(info, buf)
+    # The recording's fixed part (stream, blueprint, static geometry) is written while the run
+    # goes (Recorder.begin); a run that raises (bad input found by the simulator) leaves no file.
+    recorder = None
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-        recording.write(out, info, buf, summ)
+        recorder = recording.Recorder.begin(out)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            info, buf = sim.run(scn, name, params, stop_check=lambda: stop["reason"])
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+        summ = metrics.summary(info, buf)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    if recorder is not None:
+        recorder.finish(info, buf, summ)
     if args.summary is not None:
         _write_json(args.summary, summ)
     print(metrics.table(summ))

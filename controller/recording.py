@@ -1,9 +1,12 @@
 """Writing a run to a Rerun `.rrd` file, and reading one back.
 
-Everything per step is sent columnar (`send_columns`, one call per entity) once, after the
-run, on two timelines: `step` (the control step) and `sim_time`. The per-step 3D quantities
-(twist arrows, the translational manipulability ellipsoid, the weakest direction) are computed
-vectorised from the buffers here. The recording properties (`run`) hold what was run, the
+Everything per step is sent columnar once, after the run, on two timelines: `step` (the
+control step) and `sim_time`, as Arrow record batches of many entities' columns that Rerun
+splits into one chunk per entity (`chunks.Batch`: one batch for the time series, one for the
+3D view, one for the static data of the run). What does not depend on the run (the
+blueprint, the geometry, the styles) is made into chunks once per process. The per-step 3D
+quantities (body poses from the joint angles, twist arrows, the manipulability ellipsoids,
+the weakest direction) are computed vectorised from the buffers here. The recording properties (`run`) hold what was run, the
 schema version, whether the run completed and why it stopped, and the run's own summary; a
 last property (`end`) marks a file written to the end. `read` rebuilds the buffers from the
 recorded series alone, so `metrics.summary` of a read-back file gives the run's numbers.
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 import threading
 import uuid
 import warnings
@@ -27,7 +31,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import files, resources
+from . import chunks, files, resources
 from .arm import JOINT_NAMES
 from .buffers import RunBuffers, RunInfo
 from .errors import RecordingError
@@ -167,10 +171,29 @@ def active_limits(buf: RunBuffers, info: RunInfo) -> Array:
     return np.column_stack([(at_pos | at_vel).sum(axis=1), p, s]).astype(np.float64)
 
 
-def translational_svd(J: Array) -> tuple[Array, Array]:
-    """For J (n, 6, 6): singular values (n, 3) of J[:, :3] (descending, [m/rad]) and U (n, 3, 3)
-    with det U = +1 (columns: the principal directions in the world frame). See block_svd."""
-    return block_svd(J[:, :3, :])
+def block_sigma(Jv: Array) -> Array:
+    """For a (n, 3, 6) block of J: its singular values (n, 3), descending; the eigenvalues of
+    `_block_svd` (without its vectors)."""
+    A = Jv @ Jv.transpose(0, 2, 1)
+    return np.sqrt(np.maximum(_eigenvalues(A)[0], 0.0))
+
+
+def _eigenvalues(A: Array) -> tuple[Array, Array, Array]:
+    """Eigenvalues (n, 3), descending, of symmetric A (n, 3, 3) by the trigonometric method
+    (absolute error ~ eps * |A|, also near repeated eigenvalues); and the largest and smallest."""
+    a00, a11, a22 = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
+    a01, a02, a12 = A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]
+    q = (a00 + a11 + a22) / 3.0
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    p = np.sqrt(((a00 - q) ** 2 + (a11 - q) ** 2 + (a22 - q) ** 2 + 2.0 * p1) / 6.0)
+    ps = np.where(p > 0, p, 1.0)
+    b00, b11, b22 = (a00 - q) / ps, (a11 - q) / ps, (a22 - q) / ps
+    b01, b02, b12 = a01 / ps, a02 / ps, a12 / ps
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
+    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
+    l1 = q + 2.0 * p * np.cos(phi)
+    l3 = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return np.stack([l1, 3.0 * q - l1 - l3, l3], axis=1), l1, l3
 
 
 def block_svd(Jv: Array, rows: int = 32768) -> tuple[Array, Array]:
@@ -194,19 +217,7 @@ def _block_svd(Jv: Array) -> tuple[Array, Array]:
     that is ill-conditioned (two nearly equal eigenvalues) fall back to numpy's eigh."""
     A = Jv @ Jv.transpose(0, 2, 1)
     n = len(A)
-    a00, a11, a22 = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
-    a01, a02, a12 = A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]
-    q = (a00 + a11 + a22) / 3.0
-    p1 = a01 * a01 + a02 * a02 + a12 * a12
-    p = np.sqrt(((a00 - q) ** 2 + (a11 - q) ** 2 + (a22 - q) ** 2 + 2.0 * p1) / 6.0)
-    ps = np.where(p > 0, p, 1.0)
-    b00, b11, b22 = (a00 - q) / ps, (a11 - q) / ps, (a22 - q) / ps
-    b01, b02, b12 = a01 / ps, a02 / ps, a12 / ps
-    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
-    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
-    l1 = q + 2.0 * p * np.cos(phi)
-    l3 = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
-    lam = np.stack([l1, 3.0 * q - l1 - l3, l3], axis=1)
+    lam, l1, l3 = _eigenvalues(A)
 
     def vector(lv: Array) -> tuple[Array, Array]:
         M = A - lv[:, None, None] * np.eye(3)
@@ -283,12 +294,14 @@ def write(path: str | Path, info: RunInfo, buf: RunBuffers, summary: dict[str, A
 class Recorder:
     """A recording written in two halves around the run, so that its fixed cost overlaps with it.
 
-    `begin(path)`, before the run, starts a background thread that imports rerun, opens the
-    stream to a temporary file beside `path`, stores the blueprint, and logs everything that
-    does not depend on the run (the static geometry, the glyph and series styles). `finish(info,
-    buf, summary)`, after the run, waits for that thread, sends the per-step columns, the
-    properties, events and end marker, closes the file and renames it to `path`. `abort()`
-    discards it (no file is left). With `background=False` the first half runs in `begin`.
+    `begin(path)`, before the run, starts a background thread that opens the stream to a
+    temporary file beside `path`, stores the blueprint, and sends everything that does not
+    depend on the run (the static geometry, the glyph and series styles), as chunks built once
+    per process; Rerun encodes and writes them on its own threads while the run goes.
+    `finish(info, buf, summary)`, after the run, waits for that thread, sends the per-step
+    columns, the properties, events and end marker, closes the file and renames it to `path`.
+    `abort()` discards it (no file is left). With `background=False` the first half runs in
+    `begin`.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -312,12 +325,16 @@ class Recorder:
     def _open(self) -> None:
         try:
             import rerun as rr
+            from rerun import bindings
 
+            static = _static_chunks()
+            storage = _blueprint_storage()
             rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), send_properties=True)
             self._rec = rec
-            rec.save(self.tmp, default_blueprint=blueprint())
-            for entity, archetypes in _static_logs():
-                rec.log(entity, *archetypes, static=True)
+            # What `rec.save(tmp, default_blueprint=...)` does, with the blueprint store made
+            # from cached chunks rather than by logging the Blueprint again.
+            bindings.save(path=str(self.tmp), default_blueprint=storage, recording=rec.to_native())
+            chunks.send_chunks(rec, static)
         except BaseException as exc:
             self._error = exc
 
@@ -336,26 +353,19 @@ class Recorder:
                 raise RecordingError(f"{self.path}: could not start the recording: {self._error}") from self._error
             rec = self._rec
             rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
-            _properties(rec, info, summary)
-            n = buf.n
-            times = time_columns(np.arange(n), info.control_rate_hz)
-            extra: dict[str, Array] = {"active": active_limits(buf, info)}
-            sv, U = translational_svd(buf.J[:n]) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
-            extra["sv"] = sv
-            ends = np.unique([0, max(n - 1, 0)])
-            end_times = time_columns(ends, info.control_rate_hz)
-            if n:
-                for s in SERIES:
-                    values = s.values(buf, info, extra)
-                    send_values(rec, s.entity, end_times if s.constant else times, values[ends] if s.constant else values)
-            _world(rec, buf, info.control_rate_hz, sv, U)
+            # The series first: Rerun encodes them on its own threads while the 3D data is computed.
+            _series(rec, info, buf)
+            static = chunks.Batch(None, 1)
+            static.add_values("__properties/run", **_properties(info, summary))
+            _world(rec, buf, info.control_rate_hz, static)
+            chunks.send_chunks(rec, static.chunks())
             _events(rec, info, buf)
             rec.flush()
-            rec.send_property("end", rr.AnyValues(steps=n, series=len(SERIES)))
+            rec.send_property("end", rr.AnyValues(steps=buf.n, series=len(SERIES)))
             rec.flush()
             rec.disconnect()
             self._rec = None
-            os.replace(self.tmp, self.path)
+            _rename(self.tmp, self.path)
             self._done = True
         finally:
             self.abort()
@@ -372,6 +382,18 @@ class Recorder:
             self._rec = None
         if self.tmp.exists():
             self.tmp.unlink()
+
+
+def _rename(tmp: Path, path: Path) -> None:
+    """Give the finished file its name. An existing file of that name is removed first: renaming
+    over it makes ext4 (auto_da_alloc) write the new file's data out before the rename returns,
+    some milliseconds for a recording. A file under the final name is still always whole (never
+    the partial one); between the two calls there is briefly none."""
+    try:
+        path.unlink()
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        pass
+    os.replace(tmp, path)
 
 
 @lru_cache(maxsize=1)
@@ -406,6 +428,45 @@ def _static_logs() -> tuple[tuple[str, tuple[Any, ...]], ...]:
     return tuple(out)
 
 
+@lru_cache(maxsize=1)
+def _static_chunks() -> tuple[Any, ...]:
+    """`_static_logs` as Rerun chunks (one per entity), built once per process and sent as they
+    are into every recording."""
+    b = chunks.Batch(None, 1)
+    for entity, archetypes in _static_logs():
+        b.add_archetype(entity, *archetypes)
+    return tuple(b.chunks())
+
+
+@lru_cache(maxsize=1)
+def _blueprint_chunks() -> tuple[Any, ...]:
+    """The default blueprint's store as Rerun chunks, built once per process: logging a
+    Blueprint is some milliseconds of Python, sending its chunks a fraction of one. (Rerun
+    gives the logged blueprint as .rrd bytes only; they are read back through a file.)"""
+    from rerun.blueprint.api import create_in_memory_blueprint
+    from rerun.chunk import RrdReader
+
+    data = create_in_memory_blueprint(application_id=APPLICATION_ID, blueprint=blueprint()).drain_as_bytes()
+    with tempfile.TemporaryDirectory(prefix="rrc-blueprint-") as d:
+        path = Path(d) / "blueprint.rbl"
+        path.write_bytes(data)
+        reader = RrdReader(path)
+        (store,) = reader.blueprints()
+        return tuple(reader.stream(store=store))
+
+
+def _blueprint_storage() -> Any:
+    """A fresh blueprint store (what `rec.save(..., default_blueprint=blueprint())` makes and
+    consumes) holding `_blueprint_chunks`."""
+    import rerun as rr
+    from rerun import bindings
+
+    stream = rr.RecordingStream._from_native(bindings.new_blueprint(
+        application_id=APPLICATION_ID, make_default=False, make_thread_default=False, default_enabled=True))
+    chunks.send_chunks(stream, list(_blueprint_chunks()))
+    return stream.memory_recording().storage
+
+
 def time_columns(steps: ArrayLike, rate_hz: float) -> list[Any]:
     """The `step` and `sim_time` index columns for control steps `steps`: t = k / rate, as the
     simulator computes it."""
@@ -438,18 +499,39 @@ def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: l
     send_values(rec, entity, times, values)
 
 
-def _properties(rec: Any, info: RunInfo, summary: dict[str, Any]) -> None:
-    import rerun as rr
+def _series(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
+    """Every time series: one record batch at the control rate (the constant limit lines at
+    the first and last step), sent as one chunk per entity."""
+    n = buf.n
+    if not n:
+        return
+    rate = info.control_rate_hz
+    extra: dict[str, Array] = {"active": active_limits(buf, info), "sv": block_sigma(buf.J[:n, :3, :])}
+    ends = np.unique([0, n - 1])
+    full = chunks.Batch(chunks.time_index(np.arange(n), rate), n)
+    const = chunks.Batch(chunks.time_index(ends, rate), len(ends))
+    for s in SERIES:
+        values = s.values(buf, info, extra)
+        if s.constant:
+            const.add(s.entity, "Scalars", "scalars", values[ends])
+        else:
+            full.add(s.entity, "Scalars", "scalars", values)
+    chunks.send_chunks(rec, full.chunks() + const.chunks())
 
-    rec.send_property("run", rr.AnyValues(
+
+def _properties(info: RunInfo, summary: dict[str, Any]) -> dict[str, Any]:
+    """The `run` recording property (logged static at `__properties/run`, as
+    `rec.send_property("run", rr.AnyValues(**values))` would)."""
+    return dict(
         schema_version=SCHEMA_VERSION,
         scenario=info.scenario, scenario_path=info.scenario_path, description=info.description,
         solver=info.solver, params_json=json.dumps(info.params, sort_keys=True),
-        gains_json=json.dumps(info.gains, sort_keys=True), control_rate_hz=info.control_rate_hz,
-        joint_lower=info.joint_lower, joint_upper=info.joint_upper, velocity_limit=info.velocity_limit,
-        completed=info.completed, stop_reason=info.stop_reason or "none", steps=int(summary["steps"]),
+        gains_json=json.dumps(info.gains, sort_keys=True), control_rate_hz=float(info.control_rate_hz),
+        joint_lower=[float(x) for x in info.joint_lower], joint_upper=[float(x) for x in info.joint_upper],
+        velocity_limit=[float(x) for x in info.velocity_limit],
+        completed=bool(info.completed), stop_reason=info.stop_reason or "none", steps=int(summary["steps"]),
         summary_json=json.dumps(summary, sort_keys=True),
-    ))
+    )
 
 
 def _events(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
@@ -511,45 +593,57 @@ def world_steps(n: int, rate_hz: float) -> NDArray[np.intp]:
     return np.append(idx, n - 1) if n and idx[-1] != n - 1 else idx
 
 
-def _world(rec: Any, buf: RunBuffers, rate_hz: float, sv: Array, U: Array) -> None:
-    """The run's 3D data (the static geometry and glyph styles are in `_static_logs`); the
-    body poses are computed here from the recorded joint angles (`body_poses`)."""
+@lru_cache(maxsize=4)
+def _path_style(color: tuple[int, int, int]) -> list[chunks.Component]:
     import rerun as rr
 
+    return chunks.components(rr.LineStrips3D.from_fields(colors=packed([color]), radii=[0.002]))
+
+
+def _world(rec: Any, buf: RunBuffers, rate_hz: float, static: chunks.Batch) -> None:
+    """The run's 3D data (the static geometry and glyph styles are in `_static_logs`) at the
+    `world_steps`, as one record batch of every entity's columns; the static paths (and the
+    bodies that never move) go into `static`. The body poses are computed here from the
+    recorded joint angles (`body_poses`)."""
     n = buf.n
-    idx = world_steps(n, rate_hz)
-    times = time_columns(idx, rate_hz)
-    names, body_p, body_q = body_poses(buf.q[idx])
-    for i, name in enumerate(names if n else []):
-        base = f"world/robot/{name}"
-        bp, bq = body_p[:, i], body_q[:, i]
-        if np.array_equal(bp.min(axis=0), bp.max(axis=0)) and np.array_equal(bq.min(axis=0), bq.max(axis=0)):
-            rec.log(base, rr.Transform3D(translation=bp[0], quaternion=bq[0]), static=True)  # a body that never moves
-        else:
-            rec.send_columns(base, indexes=times, columns=rr.Transform3D.columns(translation=bp, quaternion=bq))
-    rec.log("world/target_path", rr.LineStrips3D([buf.target_p[:n]], colors=packed([TARGET_COLOR]), radii=0.002), static=True)
-    rec.log("world/tool_path", rr.LineStrips3D([buf.tool_p[:n]], colors=packed([TOOL_COLOR]), radii=0.002), static=True)
+    for entity, path, color in (("world/target_path", buf.target_p, TARGET_COLOR), ("world/tool_path", buf.tool_p, TOOL_COLOR)):
+        static.add_strip(entity, path[:n])
+        for meta, arr in _path_style(color):
+            static.add_component(entity, meta, arr)
     if not n:
         return
+    idx = world_steps(n, rate_hz)
     m = len(idx)
+    b = chunks.Batch(chunks.time_index(idx, rate_hz), m)
+    names, body_p, body_q = body_poses(buf.q[idx])
+    for i, name in enumerate(names):
+        base = f"world/robot/{name}"
+        bp, bq = body_p[:, i], body_q[:, i]
+        fixed = not (np.any(bp != bp[0]) or np.any(bq != bq[0]))  # a body that never moves: one static pose
+        (static if fixed else b).add(base, "Transform3D", "translation", bp[:1] if fixed else bp)
+        (static if fixed else b).add(base, "Transform3D", "quaternion", bq[:1] if fixed else bq)
     p = buf.tool_p[idx]
-    rec.send_columns("world/tool", indexes=times, columns=rr.Transform3D.columns(
-        translation=p, quaternion=buf.tool_quat[idx][:, [1, 2, 3, 0]]))
-    rec.send_columns("world/target", indexes=times, columns=rr.Points3D.columns(positions=buf.target_p[idx]))
+    b.add("world/tool", "Transform3D", "translation", p)
+    b.add("world/tool", "Transform3D", "quaternion", buf.tool_quat[idx][:, [1, 2, 3, 0]])
+    b.add("world/target", "Points3D", "positions", buf.target_p[idx])
     # Two arrows per step: [linear, angular], interleaved rows.
     twist = buf.twist_cmd[idx]
     vec = np.stack([twist[:, :3] * TWIST_LINEAR_SCALE, twist[:, 3:] * TWIST_ANGULAR_SCALE], axis=1)
-    rec.send_columns("world/twist", indexes=times, columns=rr.Arrows3D.columns(
-        origins=np.repeat(p, 2, axis=0), vectors=vec.reshape(-1, 3)).partition(np.full(m, 2)))
-    sv, U = sv[idx], U[idx]
-    rec.send_columns("world/manipulability/ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
-        centers=p, half_sizes=np.maximum(sv * ELLIPSOID_SCALE, 1e-4), quaternions=quat_xyzw(U)))
-    svr, Ur = block_svd(buf.J[idx, 3:, :])
-    rec.send_columns("world/manipulability/rotational_ellipsoid", indexes=times, columns=rr.Ellipsoids3D.columns(
-        centers=p, half_sizes=np.maximum(svr * ROT_ELLIPSOID_SCALE, 1e-4), quaternions=quat_xyzw(Ur)))
-    weakest = _continuous_sign(U[:, :, 2].copy())
-    rec.send_columns("world/manipulability/weakest", indexes=times, columns=rr.Arrows3D.columns(
-        origins=p, vectors=weakest * WEAKEST_ARROW_LENGTH))
+    b.add("world/twist", "Arrows3D", "origins", np.repeat(p, 2, axis=0), per_row=2)
+    b.add("world/twist", "Arrows3D", "vectors", vec.reshape(-1, 3), per_row=2)
+    # The translational and rotational blocks of J in one pass: rows [0, m) and [m, 2m).
+    J = buf.J[idx]
+    sv2, U2 = block_svd(np.concatenate([J[:, :3, :], J[:, 3:, :]]))
+    quats = quat_xyzw(U2)
+    for entity, rows, scale in (("world/manipulability/ellipsoid", slice(0, m), ELLIPSOID_SCALE),
+                                ("world/manipulability/rotational_ellipsoid", slice(m, 2 * m), ROT_ELLIPSOID_SCALE)):
+        b.add(entity, "Ellipsoids3D", "centers", p)
+        b.add(entity, "Ellipsoids3D", "half_sizes", np.maximum(sv2[rows] * scale, 1e-4))
+        b.add(entity, "Ellipsoids3D", "quaternions", quats[rows])
+    weakest = _continuous_sign(U2[:m, :, 2])
+    b.add("world/manipulability/weakest", "Arrows3D", "origins", p)
+    b.add("world/manipulability/weakest", "Arrows3D", "vectors", weakest * WEAKEST_ARROW_LENGTH)
+    chunks.send_chunks(rec, b.chunks())
 
 
 def floor(rec: Any, entity: str, half: float = 1.0, spacing: float = 0.25) -> None:

@@ -222,7 +222,8 @@ def test_recorded_3d_matches_run(runs):
 
 
 def test_blueprint_stored(runs):
-    for path in (runs["dls"][0], runs["compare"][0]):
+    # The first file of the process and later ones (whose blueprint comes from cached chunks).
+    for path in (runs["dls"][0], runs["qp"][0], runs["interrupted"][0], runs["compare"][0]):
         r = RrdReader(str(path))
         (bp,) = r.blueprints()
         names, classes, queries, timeline = [], [], [], None
@@ -409,3 +410,92 @@ def test_same_run_twice_records_the_same_series(tmp_path):
         if key == "solve_time_us":
             continue  # timings are the one thing that differs
         assert np.array_equal(a, getattr(bb, key)), key
+
+
+def _described(chunk) -> dict:
+    """A chunk's columns without its ids: name -> (Arrow type, Rerun metadata, values)."""
+    rb = chunk.to_record_batch()
+    out = {}
+    for f in rb.schema:
+        if f.name == "rerun.controls.RowId":
+            continue
+        meta = {k: v for k, v in (f.metadata or {}).items() if k != b"rerun:is_sorted"}
+        col = rb.column(f.name)
+        out[f.name] = (str(f.type), meta, (col.cast("int64") if str(f.type).startswith("duration") else col).to_pylist())
+    return out
+
+
+def test_batch_chunks_equal_rerun_own(tmp_path):
+    """chunks.Batch builds, for several entities in one record batch, the chunks Rerun's own
+    `send_columns` / `log` builds for each: the same columns, types, metadata and values."""
+    import rerun as rr
+    from rerun.chunk import Chunk
+
+    from controller import chunks
+
+    rng = np.random.default_rng(3)
+    steps = np.array([0, 5, 10, 12])
+    k = len(steps)
+    vals = {"s": rng.normal(size=(k, 3)), "t": rng.normal(size=(k, 3)), "q": rng.normal(size=(k, 4)),
+            "o": rng.normal(size=(2 * k, 3)), "v": rng.normal(size=(2 * k, 3)), "h": rng.random((k, 3))}
+    b = chunks.Batch(chunks.time_index(steps, 500.0), k)
+    # A strided (non-contiguous) view, as the run's packed buffers hand out.
+    b.add("a/series", "Scalars", "scalars", np.asfortranarray(vals["s"])[:, ::1])
+    b.add("a/body", "Transform3D", "translation", vals["t"])
+    b.add("a/body", "Transform3D", "quaternion", vals["q"])
+    b.add("a/arrows", "Arrows3D", "origins", vals["o"], per_row=2)
+    b.add("a/arrows", "Arrows3D", "vectors", vals["v"], per_row=2)
+    b.add("a/ell", "Ellipsoids3D", "centers", vals["t"])
+    b.add("a/ell", "Ellipsoids3D", "half_sizes", vals["h"])
+    b.add("a/ell", "Ellipsoids3D", "quaternions", vals["q"])
+    b.add("a/pts", "Points3D", "positions", vals["t"])
+    got = {c.entity_path: _described(c) for c in b.chunks()}
+    times = recording.time_columns(steps, 500.0)
+    ref = {
+        "/a/series": Chunk.from_columns("/a/series", times, rr.Scalars.columns(scalars=vals["s"])),
+        "/a/body": Chunk.from_columns("/a/body", times, rr.Transform3D.columns(translation=vals["t"], quaternion=vals["q"])),
+        "/a/arrows": Chunk.from_columns("/a/arrows", times, rr.Arrows3D.columns(
+            origins=vals["o"], vectors=vals["v"]).partition(np.full(k, 2))),
+        "/a/ell": Chunk.from_columns("/a/ell", times, rr.Ellipsoids3D.columns(
+            centers=vals["t"], half_sizes=vals["h"], quaternions=vals["q"])),
+        "/a/pts": Chunk.from_columns("/a/pts", times, rr.Points3D.columns(positions=vals["t"])),
+    }
+    assert set(got) == set(ref)
+    for ep, ch in ref.items():
+        want = _described(ch)
+        assert set(got[ep]) == set(want), ep
+        for name, (typ, meta, values) in want.items():
+            g = got[ep][name]
+            assert g[0] == typ and g[1] == meta, (ep, name)
+            np.testing.assert_array_equal(np.asarray(g[2], dtype=object).tolist(), np.asarray(values, dtype=object).tolist())
+    # Static: archetypes, a line strip and plain values, against what `rec.log(..., static=True)` writes.
+    pts = rng.normal(size=(7, 3))
+    static = chunks.Batch(None, 1)
+    static.add_archetype("s/geom", rr.Capsules3D(lengths=[0.2], radii=[0.05], colors=recording.packed([(1, 2, 3)])))
+    static.add_strip("s/path", pts)
+    for meta, arr in chunks.components(rr.LineStrips3D.from_fields(colors=recording.packed([(4, 5, 6)]), radii=[0.002])):
+        static.add_component("s/path", meta, arr)
+    static.add_values("s/props", version=3, name="x", ok=True, rate=500.0, limits=[1.0, 2.0])
+    got = {c.entity_path: _described(c) for c in static.chunks()}
+    mem = rr.RecordingStream("t", recording_id="static-ref")
+    storage = mem.memory_recording()
+    mem.log("s/geom", rr.Capsules3D(lengths=[0.2], radii=[0.05], colors=recording.packed([(1, 2, 3)])), static=True)
+    mem.log("s/path", rr.LineStrips3D([pts], colors=recording.packed([(4, 5, 6)]), radii=0.002), static=True)
+    mem.log("s/props", rr.AnyValues(version=3, name="x", ok=True, rate=500.0, limits=[1.0, 2.0]), static=True)
+    mem.flush()
+    path = tmp_path / "static_ref.rrd"  # RrdReader reads files only
+    path.write_bytes(storage.drain_as_bytes())
+    mem.disconnect()
+    want = {c.entity_path: _described(c) for c in RrdReader(str(path)).store().stream() if c.entity_path.startswith("/s/")}
+    assert got == want
+
+
+def test_rewriting_a_recording_replaces_it(runs, tmp_path):
+    """The same path written twice: the second file replaces the first, whole; no temporary left."""
+    path = tmp_path / "again.rrd"
+    _, info, buf, summ = runs["dls"]
+    recording.write(path, info, buf, summ)
+    _, info2, buf2, summ2 = runs["interrupted"]
+    recording.write(path, info2, buf2, summ2)
+    assert [p.name for p in tmp_path.iterdir()] == ["again.rrd"]
+    assert recording.read(path)[1].n == buf2.n

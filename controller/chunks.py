@@ -1,0 +1,163 @@
+"""Rerun data as Arrow record batches: the columns of many entities sent in one call.
+
+`rec.send_columns` takes one entity per call and costs about 0.3 ms of Python per call
+(descriptor lookups, conversions, partitioning), whatever the number of rows, and `rec.log`
+of an archetype about as much; a recording has some forty entities. A `Batch` instead collects
+the columns of every entity that shares the same index columns (all the time series at the
+control rate, all the 3D data at the view rate, all the static data), as Arrow arrays built
+straight from numpy, and Rerun splits the one record batch into one chunk per entity
+(`Chunk.from_record_batch`). The columns carry the metadata Rerun itself writes
+(`rerun:entity_path`, archetype, component, component type), so the file holds the same
+chunks `send_columns` and `log` would have written.
+
+The Arrow type and descriptor of each kind of component are taken once from Rerun's own
+archetype classes (`_templates`), so they follow the SDK rather than being spelled out here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from .rotations import Array
+
+# (archetype, field) -> component as `rr.<archetype>.columns(<field>=...)` builds it.
+_SAMPLES: dict[str, dict[str, Any]] = {
+    "Scalars": {"scalars": np.zeros((1, 2))},
+    "Transform3D": {"translation": np.zeros((1, 3)), "quaternion": np.array([[0.0, 0.0, 0.0, 1.0]])},
+    "Points3D": {"positions": np.zeros((1, 3))},
+    "Arrows3D": {"origins": np.zeros((1, 3)), "vectors": np.zeros((1, 3))},
+    "Ellipsoids3D": {"centers": np.zeros((1, 3)), "half_sizes": np.ones((1, 3)),
+                     "quaternions": np.array([[0.0, 0.0, 0.0, 1.0]])},
+    "LineStrips3D": {"strips": [np.zeros((2, 3))]},
+}
+
+Component = tuple[dict[bytes, bytes], pa.Array]  # (field metadata without the entity path, list array)
+
+
+@lru_cache(maxsize=1)
+def _templates() -> dict[tuple[str, str], tuple[dict[bytes, bytes], pa.DataType]]:
+    """(archetype, field) -> (field metadata without the entity path, Arrow list type)."""
+    import rerun as rr
+
+    out = {}
+    for arch, fields in _SAMPLES.items():
+        for col in getattr(rr, arch).columns(**fields):
+            d = col.component_descriptor()
+            meta = {b"rerun:kind": b"data", b"rerun:archetype": str(d.archetype).encode(),
+                    b"rerun:component": str(d.component).encode(), b"rerun:component_type": str(d.component_type).encode()}
+            out[(arch, str(d.component).split(":", 1)[1])] = (meta, col.as_arrow_array().type)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _offsets(rows: int, per_row: int) -> pa.Array:
+    return pa.array(np.arange(0, rows * per_row + 1, per_row, dtype=np.int32))
+
+
+def components(*archetypes: Any) -> list[Component]:
+    """The components of archetype instances as one row each (what `rec.log(entity, *archetypes)`
+    writes), to add to a static Batch; worth caching for archetypes that do not change."""
+    out = []
+    for a in archetypes:
+        for b in a.as_component_batches():
+            d = b.component_descriptor()
+            meta = {b"rerun:kind": b"data", b"rerun:component": str(d.component).encode()}
+            if d.archetype:
+                meta[b"rerun:archetype"] = str(d.archetype).encode()
+            if d.component_type:
+                meta[b"rerun:component_type"] = str(d.component_type).encode()
+            values = b.as_arrow_array()
+            out.append((meta, pa.ListArray.from_arrays(pa.array([0, len(values)], type=pa.int32()), values)))
+    return out
+
+
+class Batch:
+    """Component columns of several entities on the same rows; `chunks` splits them into one
+    Rerun chunk per entity.
+
+    `index` are (name, array) time columns (int64 sequences, timedelta64[ns] durations), or
+    None for static data (one row per entity)."""
+
+    def __init__(self, index: list[tuple[str, np.ndarray]] | None, rows: int) -> None:
+        self.rows = rows
+        self.index = None if index is None else [name for name, _ in index]
+        self.fields: list[pa.Field] = []
+        self.arrays: list[pa.Array] = []
+        self.entities: set[str] = set()
+        for name, values in index or []:
+            arr = pa.array(values)
+            self.fields.append(pa.field(name, arr.type, metadata={b"rerun:kind": b"index", b"rerun:index_name": name.encode()}))
+            self.arrays.append(arr)
+
+    def add_component(self, entity: str, meta: dict[bytes, bytes], arr: pa.Array) -> None:
+        """One column: `arr` a list array with one row per batch row."""
+        name = f"/{entity}:{meta[b'rerun:component'].decode()}"
+        self.fields.append(pa.field(name, arr.type, metadata={**meta, b"rerun:entity_path": f"/{entity}".encode()}))
+        self.arrays.append(arr)
+        self.entities.add(entity)
+
+    def add(self, entity: str, archetype: str, field: str, values: Array, per_row: int = 1) -> None:
+        """values (rows * per_row, k): per_row instances of the component in every row
+        (Scalars: (rows, k), k scalars per row, per_row ignored)."""
+        meta, typ = _templates()[(archetype, field)]
+        inner = typ.value_type
+        if archetype == "Scalars":
+            values = np.ascontiguousarray(values, dtype=np.float64)
+            arr = pa.ListArray.from_arrays(_offsets(len(values), values.shape[1]), pa.array(values.reshape(-1)))
+        else:
+            v = np.ascontiguousarray(values, dtype=np.float32)
+            flat = pa.array(v.reshape(-1), type=inner.value_type)
+            arr = pa.ListArray.from_arrays(_offsets(self.rows, per_row), pa.FixedSizeListArray.from_arrays(flat, type=inner))
+        self.add_component(entity, meta, arr.cast(typ) if arr.type != typ else arr)
+
+    def add_strip(self, entity: str, points: Array) -> None:
+        """LineStrips3D:strips of one static row holding one strip through points (m, 3)."""
+        meta, typ = _templates()[("LineStrips3D", "strips")]
+        strip_type = typ.value_type  # LineStrip3D: list<fixed_size_list<float32, 3>>
+        v = np.ascontiguousarray(points, dtype=np.float32).reshape(-1)
+        pts = pa.FixedSizeListArray.from_arrays(pa.array(v, type=pa.float32()), type=strip_type.value_type)
+        strip = pa.ListArray.from_arrays(pa.array([0, len(pts)], type=pa.int32()), pts, type=strip_type)
+        self.add_component(entity, meta, pa.ListArray.from_arrays(pa.array([0, 1], type=pa.int32()), strip, type=typ))
+
+    def add_archetype(self, entity: str, *archetypes: Any) -> None:
+        """Static archetype instances (as for `rec.log(entity, *archetypes, static=True)`)."""
+        for meta, arr in components(*archetypes):
+            self.add_component(entity, meta, arr)
+
+    def add_values(self, entity: str, **values: Any) -> None:
+        """Static plain values (as `rr.AnyValues(**values)` logs them): one list column each."""
+        for name, v in values.items():
+            self.add_component(entity, {b"rerun:kind": b"data", b"rerun:component": name.encode()},
+                               pa.array([list(v) if isinstance(v, (list, tuple)) else [v]]))
+
+    def record_batch(self) -> pa.RecordBatch:
+        return pa.RecordBatch.from_arrays(self.arrays, schema=pa.schema(self.fields))
+
+    def chunks(self) -> list[Any]:
+        """The Rerun chunks (one per entity) of this batch; none if it has no columns."""
+        from rerun.chunk import Chunk
+
+        if not self.entities:
+            return []
+        return Chunk.from_record_batch(self.record_batch(), index=self.index)
+
+
+def send_chunks(rec: Any, chunks: Sequence[Any]) -> None:
+    """Log chunks (from `Batch.chunks`, possibly made once and reused) into `rec`."""
+    import rerun as rr
+
+    if chunks:
+        rr.send_chunks(list(chunks), recording=rec)
+
+
+def time_index(steps: np.ndarray, rate_hz: float) -> list[tuple[str, np.ndarray]]:
+    """The `step` and `sim_time` index columns for control steps `steps`: t = k / rate as the
+    simulator computes it, in nanoseconds as rr.TimeColumn(duration=...) stores seconds."""
+    k = np.asarray(steps, dtype=np.int64)
+    ns = (k * (1.0 / rate_hz) * 1e9).astype("timedelta64[ns]")
+    return [("step", k), ("sim_time", ns)]
