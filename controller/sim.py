@@ -109,7 +109,8 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     # A step is recorded as two row copies: the arm's sensor block (q, qd, tool pose: MuJoCo
     # fills it) and `row`, where the law writes e and v, mj_jacSite writes J and the solver
     # writes qdot and its damping (its result is bound to these views). The solver's scalars
-    # go into Python lists, cheaper per step than numpy scalar writes. Everything the loop
+    # go into Python lists, cheaper per step than numpy scalar writes (a solver that makes a
+    # new float per step keeps it alive until the run ends: 24 B a step). Everything the loop
     # touches is bound to a local name here: a view of MjData stays valid (MuJoCo never moves
     # its arrays), and the per-step target rows are lists of views, so that a step allocates
     # no array data.
@@ -127,7 +128,8 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     target_p, target_q, target_v = list(target.p), list(target_quat * [1.0, -1.0, -1.0, -1.0]), list(target_twist)
     state_rows, control_rows = buf.state, buf.control
     l_ok, l_status, l_damping = [True] * steps, [0] * steps, [0.0] * steps
-    l_alpha, l_iter, l_time = [1.0] * steps, [0] * steps, [0.0] * steps
+    l_alpha, l_iter = [1.0] * steps, [0] * steps
+    b_time = buf.solve_time_us
     solve, twist = solver_obj.solve, law.twist
     step1, step2, mj_step, jac = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
     norm, copyto, isfinite = mujoco.mju_norm, np.copyto, math.isfinite
@@ -147,7 +149,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
                 res = solve(J, v, q)
             except Exception as exc:  # any solver bug becomes a clean stop
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} raised {type(exc).__name__}: {exc}") from exc
-            l_time[k] = clock() - t0
+            b_time[k] = clock() - t0  # [s] for now: a numpy store keeps no float object alive
             if res is not result:
                 raise SolverFailure(f"step {k} (t = {times[k]:.3f} s): solver {name} returned a result other than its own `result`")
             if not isfinite(norm(qdot)):  # NaN or inf anywhere
@@ -182,8 +184,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     buf.damping[:n] = l_damping[:n]
     buf.alpha[:n] = l_alpha[:n]
     buf.iterations[:n] = l_iter[:n]
-    buf.solve_time_us[:n] = l_time[:n]
-    buf.solve_time_us[:n] *= 1e6  # [s] -> [us]
+    b_time[:n] *= 1e6  # [s] -> [us]
     # |e_p|, |e_r| summed in the order x, y, z; float_power squares with pow(), as the
     # per-step code (`x ** 2` of a float64 scalar) did, where np.square can differ by an ulp.
     e2 = np.float_power(buf.error[:n], 2.0)
