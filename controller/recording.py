@@ -353,12 +353,14 @@ class Recorder:
                 raise RecordingError(f"{self.path}: could not start the recording: {self._error}") from self._error
             rec = self._rec
             rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
-            # The series first: Rerun encodes them on its own threads while the 3D data is computed.
-            _series(rec, info, buf)
             static = chunks.Batch(None, 1)
             static.add_values("__properties/run", **_properties(info, summary))
-            _world(rec, buf, info.control_rate_hz, static)
-            chunks.send_chunks(rec, static.chunks())
+            # The series first: Rerun encodes them on its own threads while the 3D data is
+            # computed (measured faster than sending everything at the end).
+            for b in _series(info, buf):
+                chunks.send_chunks(rec, b.chunks())
+            for b in [*_world(buf, info.control_rate_hz, static), static]:
+                chunks.send_chunks(rec, b.chunks())
             _events(rec, info, buf)
             rec.flush()
             rec.send_property("end", rr.AnyValues(steps=buf.n, series=len(SERIES)))
@@ -499,12 +501,12 @@ def send_series(rec: Any, entity: str, times: list[Any], values: Array, names: l
     send_values(rec, entity, times, values)
 
 
-def _series(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
-    """Every time series: one record batch at the control rate (the constant limit lines at
-    the first and last step), sent as one chunk per entity."""
+def _series(info: RunInfo, buf: RunBuffers) -> list[chunks.Batch]:
+    """Every time series: one record batch at the control rate, one of the constant limit
+    lines at the first and last step."""
     n = buf.n
     if not n:
-        return
+        return []
     rate = info.control_rate_hz
     extra: dict[str, Array] = {"active": active_limits(buf, info), "sv": block_sigma(buf.J[:n, :3, :])}
     ends = np.unique([0, n - 1])
@@ -516,7 +518,7 @@ def _series(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
             const.add(s.entity, "Scalars", "scalars", values[ends])
         else:
             full.add(s.entity, "Scalars", "scalars", values)
-    chunks.send_chunks(rec, full.chunks() + const.chunks())
+    return [full, const]
 
 
 def _properties(info: RunInfo, summary: dict[str, Any]) -> dict[str, Any]:
@@ -600,7 +602,7 @@ def _path_style(color: tuple[int, int, int]) -> list[chunks.Component]:
     return chunks.components(rr.LineStrips3D.from_fields(colors=packed([color]), radii=[0.002]))
 
 
-def _world(rec: Any, buf: RunBuffers, rate_hz: float, static: chunks.Batch) -> None:
+def _world(buf: RunBuffers, rate_hz: float, static: chunks.Batch) -> list[chunks.Batch]:
     """The run's 3D data (the static geometry and glyph styles are in `_static_logs`) at the
     `world_steps`, as one record batch of every entity's columns; the static paths (and the
     bodies that never move) go into `static`. The body poses are computed here from the
@@ -611,7 +613,7 @@ def _world(rec: Any, buf: RunBuffers, rate_hz: float, static: chunks.Batch) -> N
         for meta, arr in _path_style(color):
             static.add_component(entity, meta, arr)
     if not n:
-        return
+        return []
     idx = world_steps(n, rate_hz)
     m = len(idx)
     b = chunks.Batch(chunks.time_index(idx, rate_hz), m)
@@ -643,7 +645,7 @@ def _world(rec: Any, buf: RunBuffers, rate_hz: float, static: chunks.Batch) -> N
     weakest = _continuous_sign(U2[:m, :, 2])
     b.add("world/manipulability/weakest", "Arrows3D", "origins", p)
     b.add("world/manipulability/weakest", "Arrows3D", "vectors", weakest * WEAKEST_ARROW_LENGTH)
-    chunks.send_chunks(rec, b.chunks())
+    return [b]
 
 
 def floor(rec: Any, entity: str, half: float = 1.0, spacing: float = 0.25) -> None:
