@@ -101,9 +101,10 @@ def test_each_step_records_the_state_it_started_from_and_the_command_it_gave():
         np.testing.assert_array_equal(twin.solve(buf.J[k].copy(), buf.twist_cmd[k].copy(), buf.q[k].copy()).qdot, buf.qdot_cmd[k])
 
 
-def test_a_state_reset_by_mujoco_marks_the_run_diverged(monkeypatch):
+def test_a_state_reset_by_mujoco_marks_the_run_diverged(monkeypatch, tmp_path):
     """MuJoCo resets the state when a velocity turns NaN (and counts a warning); the run must
     then be reported incomplete, as diverged, not passed off as complete."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     made = []
 
     class Recorded(sim.Arm):
