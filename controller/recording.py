@@ -345,8 +345,6 @@ class Recorder:
 
     def finish(self, info: RunInfo, buf: RunBuffers, summary: dict[str, Any]) -> Path:
         """Write the run to the file begun, and rename it to `path`; returns `path`."""
-        import rerun as rr
-
         try:
             self._join()
             if self._error is not None:
@@ -362,8 +360,10 @@ class Recorder:
             for b in [*_world(buf, info.control_rate_hz, static), static]:
                 chunks.send_chunks(rec, b.chunks())
             _events(rec, info, buf)
-            rec.flush()
-            rec.send_property("end", rr.AnyValues(steps=buf.n, series=len(SERIES)))
+            rec.flush()  # everything else is written before the end marker
+            end = chunks.Batch(None, 1)
+            end.add_values("__properties/end", steps=buf.n, series=len(SERIES))
+            chunks.send_chunks(rec, end.chunks())
             rec.flush()
             rec.disconnect()
             self._rec = None
