@@ -350,15 +350,17 @@ class Recorder:
             if self._error is not None:
                 raise RecordingError(f"{self.path}: could not start the recording: {self._error}") from self._error
             rec = self._rec
-            rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
-            static = chunks.Batch(None, 1)
-            static.add_values("__properties/run", **_properties(info, summary))
-            # The series first: Rerun encodes them on its own threads while the 3D data is
-            # computed (measured faster than sending everything at the end).
+            # The series first: Rerun encodes them on its own threads while the 3D data, then
+            # the properties, are made (measured faster than sending everything at the end).
             for b in _series(info, buf):
                 chunks.send_chunks(rec, b.chunks())
+            static = chunks.Batch(None, 1)
             for b in [*_world(buf, info.control_rate_hz, static), static]:
                 chunks.send_chunks(rec, b.chunks())
+            props = chunks.Batch(None, 1)
+            props.add_values("__properties/run", **_properties(info, summary))
+            chunks.send_chunks(rec, props.chunks())
+            rec.send_recording_name(f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)"))
             _events(rec, info, buf)
             rec.flush()  # everything else is written before the end marker
             end = chunks.Batch(None, 1)
