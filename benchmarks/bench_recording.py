@@ -8,7 +8,8 @@ threads: rerun encodes and writes on its own threads) and the ratios to the run 
 (target: at most 1.15). Overlap lowers wall time, never CPU time; CPU time is the steadier
 number on a shared machine.
 `import rerun` is a one-off cost of the process, not of the recording's size; it is measured
-once and printed separately.
+once and printed separately. Last, the wall time of each part of one write of the first
+scenario (what to work on next).
 
     /tmp/venv/bin/python benchmarks/bench_recording.py [--reps 7] [scenario ...]
 """
@@ -72,8 +73,63 @@ def main() -> int:
               f"{r['cpu overlapped']:>9.3f}")
     for k, v in worst.items():
         print(f"worst {k} ratio {v:.3f} (target <= 1.15): {'OK' if v <= 1.15 else 'OVER'}")
+    breakdown(scenario.load(args.scenarios[0]), out, args.reps)
     out.unlink(missing_ok=True)
     return 0
+
+
+def breakdown(scn: scenario.Scenario, out: Path, reps: int) -> None:
+    """Wall time of each part of `recording.write` (sequential), medians over `reps` writes of
+    one run: the fixed part (stream, blueprint, static chunks), the series and the 3D data
+    (computing them and handing the chunks to Rerun), the wait for Rerun to encode them, and
+    closing the file (the footer with its index of every chunk) and renaming it. The parts
+    nest: `begin` includes its own sends."""
+    import rerun as rr
+
+    from controller import chunks, recording
+
+    parts: dict[str, list[float]] = {}
+    current: dict[str, float] = {}
+
+    def timed(owner: object, name: str, label: str) -> None:
+        f = getattr(owner, name)
+
+        def g(*a: object, **k: object) -> object:
+            t = time.perf_counter()
+            try:
+                return f(*a, **k)
+            finally:
+                current[label] = current.get(label, 0.0) + time.perf_counter() - t
+        setattr(owner, name, g)
+
+    originals = [(o, n, getattr(o, n)) for o, n in ((recording.Recorder, "_open"), (recording, "_series"),
+                                                   (recording, "_world"), (chunks, "send_chunks"), (chunks.Batch, "chunks"),
+                                                   (rr.RecordingStream, "flush"), (rr.RecordingStream, "disconnect"),
+                                                   (recording, "_rename"))]
+    for o, n, label in ((recording.Recorder, "_open", "begin: stream, blueprint, static chunks"),
+                        (recording, "_series", "series: values into Arrow"), (recording, "_world", "3D: poses, SVDs into Arrow"),
+                        (chunks, "send_chunks", "chunks handed to Rerun (all sends)"),
+                        (chunks.Batch, "chunks", "Arrow batches split into chunks"), (rr.RecordingStream, "flush", "flush: wait for encoding"),
+                        (rr.RecordingStream, "disconnect", "close: footer (chunk index)"), (recording, "_rename", "rename")):
+        timed(o, n, label)
+    try:
+        info, buf = sim.run(scn)
+        summ = metrics.summary(info, buf)
+        totals = []
+        for _rep in range(reps):
+            current.clear()
+            t = time.perf_counter()
+            recording.write(out, info, buf, summ)
+            totals.append(time.perf_counter() - t)
+            for k, v in current.items():
+                parts.setdefault(k, []).append(v)
+    finally:
+        for o, n, f in originals:
+            setattr(o, n, f)
+    print(f"\nwhere recording.write's time goes ({scn.name}, {buf.n} steps, medians of {reps}) [ms]:")
+    for k, v in parts.items():
+        print(f"  {k:<44}{statistics.median(v) * 1e3:7.2f}")
+    print(f"  {'total':<44}{statistics.median(totals) * 1e3:7.2f}")
 
 
 if __name__ == "__main__":
