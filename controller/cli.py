@@ -146,12 +146,12 @@ def _run(args: argparse.Namespace) -> int:
     # The recording's fixed part (stream, blueprint, static geometry) is written while the run
     # goes (Recorder.begin); a run that raises (bad input found by the simulator) leaves no file.
     recorder = None
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        recorder = recording.Recorder.begin(out)
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
+            if out is not None:
+                out.parent.mkdir(parents=True, exist_ok=True)
+                recorder = recording.Recorder.begin(out)
             info, buf = sim.run(scn, name, params, stop_check=lambda: stop["reason"])
         finally:
             for s, h in old.items():

@@ -124,3 +124,20 @@ def test_bad_command_line_exits_2(tmp_path, args, needles):
 def test_main_returns_codes_in_process(tmp_path, capsys):
     assert cli.main(["run", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml" in capsys.readouterr().err
+
+
+def test_a_run_that_raises_leaves_no_recording(tmp_path, monkeypatch):
+    """`rrc run` begins the recording before the run; if the run raises (here: an error the
+    simulator finds in its input), the begun file is discarded: nothing, not even the temporary."""
+    from controller import errors, sim
+
+    def failing_run(*args, **kwargs):
+        raise errors.ScenarioError("injected", field="start.q")
+
+    monkeypatch.setattr(sim, "run", failing_run)
+    assert cli.main(["run", "circle", *SHORT, "--out", str(tmp_path / "x.rrd")]) == 2
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(sim, "run", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        cli.main(["run", "circle", *SHORT, "--out", str(tmp_path / "y.rrd")])
+    assert list(tmp_path.iterdir()) == []
