@@ -8,7 +8,10 @@ process; the cases run round-robin, one repetition of each in turn, so that a ch
 on the machine touches them all alike. A step's time is the wall time between two calls of
 the same hook at the end of consecutive steps (for the project's loop, the `stop_check` of
 `sim.run`), so it covers the whole loop body: sensing, control law, solver, bookkeeping and
-physics. Medians and interquartile ranges are over all steps of all repetitions.
+physics. Medians and interquartile ranges are over all steps of all repetitions. This machine's
+speed changes by up to 2x from one second to the next, so the floor is run again just before
+every case, and "x floor" (and every target ratio) is the median over repetitions of the case's
+median divided by that neighbouring floor's.
 
 Cases:
 - floor: mj_step + mj_jacSite + one 6x6 numpy.linalg.solve of the feed-forward twist, inline;
@@ -110,6 +113,7 @@ class Case:
     run: Callable[[StepClock], str]  # runs the loop with the hook; returns a note
     times: list[np.ndarray] = field(default_factory=list)
     ctrl: list[np.ndarray] = field(default_factory=list)  # the loop's own controller time [us]
+    floors: list[float] = field(default_factory=list)  # median of the floor run just before each repetition [us]
     note: str = ""
     error: str = ""
 
@@ -339,10 +343,17 @@ def main(argv: list[str] | None = None) -> int:
     print("controller time per step (control law + solver, no physics, no bookkeeping)")
     if mink_note:
         print(mink_note)
+    floor_case_ = cases[0]
     for _rep in range(args.reps):
-        for c in cases:
+        for c in cases[1:]:
             if c.error:
                 continue
+            # The floor again, just before the case: this machine's speed changes by up to 2x
+            # from one second to the next, so a ratio is taken between neighbours in time.
+            fclock = StepClock(steps)
+            floor_case_.note = floor_case_.run(fclock)
+            ft = fclock.step_times_us()
+            floor_case_.times.append(ft)
             clock = StepClock(steps)
             try:
                 c.note = c.run(clock)
@@ -350,6 +361,7 @@ def main(argv: list[str] | None = None) -> int:
                 c.error = f"{type(exc).__name__}: {exc}"[:100]
                 continue
             c.times.append(clock.step_times_us())
+            c.floors.append(float(np.median(ft)))
             if clock.ctrl is not None:
                 c.ctrl.append(clock.ctrl)
     for _rep in range(args.cli_reps or args.reps):
@@ -363,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
             c.times.append(np.diff(clock.t[:2]) * 1e3)  # [ms]
 
     med = {}
-    floor = stats(cases[0].times)[0]
+    rel: dict[str, np.ndarray] = {}  # per repetition: case median / the floor run just before it
     print()
     print(f"{'case':<44} {'median':>9} {'IQR':>17} {'x floor':>8} {'ctrl':>6}  notes")
     print(f"{'':<44} {'[us/step]':>9} {'[us/step]':>17} {'':>8} {'[us]':>6}")
@@ -373,8 +385,11 @@ def main(argv: list[str] | None = None) -> int:
             continue
         m, q1, q3 = stats(c.times)
         med[c.label] = m
+        if c is not cases[0]:
+            rel[c.label] = np.array([np.median(t) for t in c.times]) / np.array(c.floors)
+        x = f"{np.median(rel[c.label]):8.2f}" if c.label in rel else f"{1.0:8.2f}"
         ctrl = f"{stats(c.ctrl)[0]:6.1f}" if c.ctrl else f"{'':6}"
-        print(f"{c.label:<44} {m:9.1f} {f'{q1:.1f} - {q3:.1f}':>17} {m / floor:8.2f} {ctrl}  {c.note}")
+        print(f"{c.label:<44} {m:9.1f} {f'{q1:.1f} - {q3:.1f}':>17} {x} {ctrl}  {c.note}")
     for c in cli_cases:
         if c.error or not c.times:
             print(f"{c.label:<44} {'-':>9}  {c.error}")
@@ -395,12 +410,22 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{label:<44} {pk:10.0f} B {mx:8.0f} B {net:8.1f} B")
 
     print()
-    print("targets (ratios of medians in this run):")
+    print("targets (ratios in this run: per repetition, each case against the floor run just before it, then the")
+    print("median over repetitions; rrc run: the median of the (no-record, recording) pairs' ratios):")
     checks: list[tuple[str, float | None, float, str]] = []
 
     def ratio(a: str, b: str) -> float | None:
-        return med[a] / med[b] if a in med and b in med else None
+        """a / b, from the floor-relative ratios of each repetition (both cases measured against
+        the floor run next to them), median over repetitions; for the rrc run cases, which
+        run in pairs, the median of the pairs' ratios."""
+        if a in rel and (b in rel or b == cases[0].label):
+            k = min(len(rel[a]), len(rel.get(b, rel[a])))
+            return float(np.median(rel[a][:k] / (rel[b][:k] if b in rel else 1.0)))
+        if a in pair and b in pair:
+            return float(np.median(pair[a] / pair[b]))
+        return None
 
+    pair = {c.label: np.array([t[0] for t in c.times]) for c in cli_cases if c.times and not c.error}
     dls, qpb = "dls", "qp (osqp), position bounds active"
     checks.append(("dls loop / floor", ratio(dls, cases[0].label), 1.3, "<="))
     checks.append(("qp (osqp, bounds active) / dls loop", ratio(qpb, dls), 2.5, "<="))
