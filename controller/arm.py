@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+from functools import lru_cache
 from pathlib import Path
 
 import mujoco
@@ -22,6 +24,13 @@ TOOL_SITE = "tool0"
 STATE_SIZE = 23  # q, qd, tool position, tool quaternion and its conjugate: the sensor block `Arm.state`
 
 
+@lru_cache(maxsize=4)
+def _compiled(path: str) -> mujoco.MjModel:
+    """The model compiled from its XML once per process (16-19 ms); each Arm takes a copy
+    (about 2.5 ms), so that what one run changes in its model never reaches another."""
+    return mujoco.MjModel.from_xml_path(path)
+
+
 class Arm:
     """One MuJoCo instance of the UR5 scene.
 
@@ -35,7 +44,7 @@ class Arm:
     """
 
     def __init__(self, scene: Path | None = None) -> None:
-        self.model = mujoco.MjModel.from_xml_path(str(scene or resources.scene_path()))
+        self.model = copy.copy(_compiled(str(scene or resources.scene_path())))
         self.data = mujoco.MjData(self.model)
         m = self.model
         jids = [m.joint(n).id for n in JOINT_NAMES]

@@ -127,3 +127,16 @@ def test_a_state_reset_by_mujoco_marks_the_run_diverged(monkeypatch, tmp_path):
     assert "diverged" in info.stop_reason and "mjWARN_BADQVEL" in info.stop_reason
     healthy, _ = sim.run(scn, "dls")
     assert healthy.completed and healthy.stop_reason == ""
+
+
+def test_arms_share_the_compiled_model_but_never_its_changes():
+    """Arm compiles the XML once per process and copies it: a change to one run's model (the
+    benchmark tightens joint ranges, say) must not reach the next Arm."""
+    a = sim.Arm()
+    lo = a.model.jnt_range[:, 0].copy()
+    a.model.jnt_range[:, 0] = -0.5
+    a.model.opt.timestep = 0.01
+    b = sim.Arm()
+    assert b.model is not a.model
+    np.testing.assert_array_equal(b.model.jnt_range[:, 0], lo)
+    assert b.model.opt.timestep == 0.002
