@@ -124,7 +124,8 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     result = solver_obj.result
     result.bind(row[slice(*cols["qdot_cmd"])], row[slice(*cols["damping_dir"])])
     qdot, damping_dir, ctrl = result.qdot, result.damping_dir, arm.ctrl
-    law = ControlLaw(ctl.gain_position, ctl.gain_orientation, p, arm.tool_quat_conj, out=row[0:12])
+    law_out = row[cols["error"][0]:cols["twist_cmd"][1]]  # [e | v], adjacent in the row
+    law = ControlLaw(ctl.gain_position, ctl.gain_orientation, p, arm.tool_quat_conj, out=law_out)
     target_p, target_q, target_v = list(target.p), list(target_quat * [1.0, -1.0, -1.0, -1.0]), list(target_twist)
     state_rows, control_rows = buf.state, buf.control
     l_ok, l_status, l_damping = [True] * steps, [0] * steps, [0.0] * steps
