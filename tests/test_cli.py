@@ -141,3 +141,22 @@ def test_a_run_that_raises_leaves_no_recording(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         cli.main(["run", "circle", *SHORT, "--out", str(tmp_path / "y.rrd")])
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("preset", [None, "glfw"])
+def test_command_line_start_up_loads_neither_opengl_nor_scipy_for_a_dls_run(tmp_path, preset):
+    """The entry point (`rrc`, `python -m controller`) turns MuJoCo's OpenGL loading off unless
+    MUJOCO_GL is set, and a dls run needs no LAPACK from scipy: neither is imported."""
+    code = ("import os, sys; from controller.__main__ import main; "
+            "rc = main(['run', 'circle', '--no-record', '--set', 'segments.1.duration=0.2']); "
+            "print(rc, os.environ['MUJOCO_GL'], 'scipy.linalg' in sys.modules, 'glfw' in sys.modules)")
+    env = {"PYTHONPATH": str(Path(__file__).resolve().parents[1]), "PATH": "/usr/bin:/bin"}
+    if preset:
+        env["MUJOCO_GL"] = preset
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert p.returncode == 0, p.stderr
+    rc, gl, scipy_loaded, glfw_loaded = p.stdout.split()[-4:]
+    assert rc == "0" and scipy_loaded == "False"
+    assert gl == (preset or "disable")  # a user's own MUJOCO_GL is kept as given
+    if preset is None:
+        assert glfw_loaded == "False"

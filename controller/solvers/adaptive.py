@@ -18,14 +18,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
 from .dls import DampedSolve
 from .inverse import lu_solve
-from .linalg import damped_factors
+from .linalg import damped_factors, lapack
 from .registry import register
 
 
@@ -48,7 +47,7 @@ class DLSManipulability(ClosedForm):
         self._damped = DampedSolve()
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
-        factors = lapack.dgetrf(Jw)  # |det J_w| from its LU, which the exact solve then reuses
+        factors = lapack().dgetrf(Jw)  # |det J_w| from its LU, which the exact solve then reuses
         lu, _, info = factors
         w = abs(float(np.prod(np.diag(lu)))) if info == 0 else 0.0
         lam = manipulability_damping(w, self.lmax, self.w0)

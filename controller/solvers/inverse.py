@@ -5,11 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scipy.linalg import lapack
-
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, ClosedFormParams
+from .linalg import lapack
 from .registry import register
 
 
@@ -23,15 +22,16 @@ def lu_solve(J: Array, v: Array, rcond_min: float, out: Array,
              factors: tuple[Array, Array, int] | None = None) -> bool:
     """out = J^-1 v; False (out untouched) when J is numerically singular. `factors` is
     `lapack.dgetrf(J)` when the caller already has it (it is not recomputed)."""
-    lu, piv, info = lapack.dgetrf(J) if factors is None else factors
+    la = lapack()
+    lu, piv, info = la.dgetrf(J) if factors is None else factors
     rcond = 0.0
     if info == 0:
         # The 1-norm of J (largest column sum of |J|): LAPACK's dlange sums in the same order
         # as np.abs(J).sum(axis=0).max() and allocates nothing in Python.
-        rcond, _ = lapack.dgecon(lu, lapack.dlange("1", J), norm="1")
+        rcond, _ = la.dgecon(lu, la.dlange("1", J), norm="1")
     if info != 0 or not rcond >= rcond_min:
         return False
-    x, _ = lapack.dgetrs(lu, piv, v)
+    x, _ = la.dgetrs(lu, piv, v)
     out[:] = x
     return True
 

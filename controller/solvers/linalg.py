@@ -3,10 +3,21 @@ damped solve, and the derivative of the geometric Jacobian with respect to the j
 
 from __future__ import annotations
 
+from functools import cache
+from typing import Any
+
 import numpy as np
-from scipy.linalg import lapack
 
 from ..rotations import Array
+
+
+@cache
+def lapack() -> Any:
+    """scipy.linalg.lapack, imported on first use: importing scipy.linalg takes about 0.16 s,
+    which a command whose solver needs no LAPACK (dls) should not pay at start-up."""
+    from scipy.linalg import lapack as module
+
+    return module
 
 
 class SVD:
@@ -29,7 +40,7 @@ class SVD:
 
     def compute(self, Jw: Array) -> SVD:
         if not self.valid:
-            U, s, Vt, info = lapack.dgesdd(Jw)
+            U, s, Vt, info = lapack().dgesdd(Jw)
             if info != 0:  # no convergence or a NaN: numpy raises LinAlgError, as before
                 U, s, Vt = np.linalg.svd(Jw)
             self.U[:], self.s[:], self.Vt[:] = U, s, Vt
