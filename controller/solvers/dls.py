@@ -37,7 +37,7 @@ class DampedSolve:
     Five MuJoCo calls (A = J J^T, its diagonal + lam^2, the Cholesky factor, the solve, J^T y):
     mju_* functions run plain C loops sized for such small matrices, with less call overhead
     than numpy's or LAPACK's wrappers, and allocate nothing. The diagonal is a strided view made
-    here. A numerically singular (lam ~ 0 and J singular) falls back to least squares."""
+    here. A numerically singular A (lam ~ 0 and J singular) falls back to least squares."""
 
     def __init__(self) -> None:
         self.A = np.empty((6, 6))
