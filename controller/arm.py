@@ -21,7 +21,9 @@ JOINT_NAMES = (
     "wrist_3_joint",
 )
 TOOL_SITE = "tool0"
-STATE_SIZE = 23  # q, qd, tool position, tool quaternion and its conjugate: the sensor block `Arm.state`
+# The model's sensor block `Arm.state`: columns of each quantity (world frame, quaternions w x y z).
+STATE_COLUMNS = {"q": (0, 6), "qd": (6, 12), "tool_p": (12, 15), "tool_quat": (15, 19), "tool_quat_conj": (19, 23)}
+STATE_SIZE = 23
 
 
 @lru_cache(maxsize=4)
@@ -35,12 +37,11 @@ class Arm:
     """One MuJoCo instance of the UR5 scene.
 
     The model's first six qpos/qvel entries are the arm's joints in JOINT_NAMES order and its
-    actuators are velocity servos (ctrl in [rad/s]) named like the joints. `J` (6, 6) is the
-    world-frame geometric Jacobian of `tool0`, rows [linear; angular]; `p` (3,) and `R` (3, 3)
-    (tool to world; `R_flat` the same as (9,)) are views into MjData, valid after `sense()`.
-    `state` (23,) is the model's sensor block, [q (6), qd (6), tool position (3), tool
-    orientation (4) w x y z, the world's orientation in the tool frame (4), its conjugate],
-    filled by MuJoCo with the kinematics; `tool_quat` and `tool_quat_conj` are views of it.
+    actuators are velocity servos (ctrl in [rad/s]) named like the joints. `p` (3,) and `R`
+    (3, 3) (tool to world) are views into MjData, valid after the kinematics. `state` (23,) is
+    the model's sensor block (STATE_COLUMNS): q (6), qd (6), tool position (3), tool orientation
+    (4), the world's orientation in the tool frame (4), its conjugate; MuJoCo fills it with the
+    kinematics (mj_step1, mj_forward). `tool_quat_conj` is a view of its last four entries.
     """
 
     def __init__(self, scene: Path | None = None) -> None:
@@ -57,21 +58,13 @@ class Arm:
         self.lower = m.jnt_range[jids, 0].copy()
         self.upper = m.jnt_range[jids, 1].copy()
         self.velocity_limit = m.actuator_ctrlrange[:6, 1].copy()
-        self.body_ids = np.arange(1, m.nbody)
-        self.body_names = [m.body(int(i)).name for i in self.body_ids]
         self.dt = float(m.opt.timestep)
-        self.J = np.zeros((6, m.nv))
-        self._Jp, self._Jr = self.J[:3], self.J[3:]  # views made once: slicing per step costs
-        self.q = self.data.qpos[:6]
-        self.qd = self.data.qvel[:6]
         self.ctrl = self.data.ctrl[:6]
         self.p = self.data.site_xpos[self.site]
         self.R = self.data.site_xmat[self.site].reshape(3, 3)
-        self.R_flat = self.data.site_xmat[self.site]  # (9,) row-major, the form mju_* take
         self._check_sensors()
         self.state = self.data.sensordata[:STATE_SIZE]
-        self.tool_quat = self.state[15:19]
-        self.tool_quat_conj = self.state[19:23]
+        self.tool_quat_conj = self.state[slice(*STATE_COLUMNS["tool_quat_conj"])]
 
     def _check_sensors(self) -> None:
         m = self.model
@@ -96,20 +89,3 @@ class Arm:
         self.data.qpos[:6] = q
         self.data.ctrl[:6] = 0.0
         mujoco.mj_forward(self.model, self.data)
-
-    def sense(self) -> None:
-        """Bring positions, the tool pose and J up to date for the current state.
-
-        mj_step1 computes everything that depends on positions and velocities; the actuation
-        and integration of the same physics step follow in `act`, so kinematics are computed
-        once per step.
-        """
-        mujoco.mj_step1(self.model, self.data)
-        mujoco.mj_jacSite(self.model, self.data, self._Jp, self._Jr, self.site)
-
-    def act(self, qdot: Array, substeps: int) -> None:
-        """Command joint speeds qdot (6,) [rad/s] and advance `substeps` physics steps."""
-        np.copyto(self.ctrl, qdot)
-        mujoco.mj_step2(self.model, self.data)
-        for _ in range(substeps - 1):
-            mujoco.mj_step(self.model, self.data)

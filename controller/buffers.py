@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .arm import STATE_COLUMNS, STATE_SIZE
 from .rotations import Array
 
 
@@ -35,10 +36,12 @@ class RunInfo:
     stop_reason: str = ""
 
 
-# Column layout of the two packed per-step arrays the loop writes (one copy each per step).
-STATE_COLUMNS = {"q": (0, 6), "qd": (6, 12), "tool_p": (12, 15), "tool_quat": (15, 19)}  # of Arm.state, the sensors
+# Column layout of the two packed per-step arrays the loop writes (one copy each per step):
+# `state` is Arm.state, the model's sensor block (its layout STATE_COLUMNS is the arm's), `control`
+# the law's and the solver's outputs.
 CONTROL_COLUMNS = {"error": (0, 6), "twist_cmd": (6, 12), "J": (12, 48), "qdot_cmd": (48, 54), "damping_dir": (54, 60)}
-STATE_SIZE, CONTROL_SIZE = 23, 60  # state: then the tool quaternion's conjugate (19:23)
+CONTROL_SIZE = 60
+STATE_FIELDS = ("q", "qd", "tool_p", "tool_quat")  # the RunBuffers fields that are views of `state`
 
 
 @dataclass
@@ -56,7 +59,7 @@ class RunBuffers:
     condition (N,), factors (N, 3) = [sin(theta3), sin(theta5), shoulder factor] [-, -, m].
 
     The loop writes each step as two rows: `state` (N, 23), the arm's sensor block (see
-    STATE_COLUMNS), and `control` (N, 60), the law's and solver's outputs (CONTROL_COLUMNS).
+    arm.STATE_COLUMNS), and `control` (N, 60), the law's and solver's outputs (CONTROL_COLUMNS).
     The per-quantity fields above them are views of those two arrays (strided, not
     C-contiguous: np.ascontiguousarray where a consumer needs it).
     """
@@ -90,15 +93,14 @@ class RunBuffers:
     n: int = 0
 
     @classmethod
-    def allocate(cls, steps: int, bodies: int = 0) -> RunBuffers:
-        """`bodies` is ignored (body poses are not buffered: the recording derives them from q)."""
+    def allocate(cls, steps: int) -> RunBuffers:
         # np.full writes every page now, so the loop never faults in fresh memory and the
         # process's resident size is flat while it runs (np.zeros would map pages lazily).
         def z(shape: int | tuple[int, ...], dtype: type = np.float64) -> NDArray[Any]:
             return np.full(shape, 0, dtype=dtype)
 
         state, control = z((steps, STATE_SIZE)), z((steps, CONTROL_SIZE))
-        views: dict[str, Any] = {k: state[:, a:b] for k, (a, b) in STATE_COLUMNS.items()}
+        views: dict[str, Any] = {k: state[:, slice(*STATE_COLUMNS[k])] for k in STATE_FIELDS}
         views.update({k: control[:, a:b] for k, (a, b) in CONTROL_COLUMNS.items()})
         views["J"] = views["J"].reshape(steps, 6, 6)  # a view: the 36 columns are adjacent
         return cls(

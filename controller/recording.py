@@ -674,13 +674,6 @@ def _rgba(m: Any, g: int) -> Array:
     return (np.clip(rgba, 0, 1) * 255).astype(np.uint8)
 
 
-def geom(rec: Any, entity: str, m: Any, g: int) -> None:
-    """Geom g of model m as the matching Rerun primitive at its pose in its body, logged static."""
-    item = geom_archetypes(m, g)
-    if item is not None:
-        rec.log(entity, *item, static=True)
-
-
 def geom_archetypes(m: Any, g: int) -> tuple[Any, Any] | None:
     """Geom g of model m as (its pose in its body, the matching Rerun primitive); None for an
     invisible or unsupported geom."""
@@ -848,7 +841,7 @@ def from_scan(sc: Scan, path: str | Path = "recording") -> tuple[RunInfo, RunBuf
     """`read` for an already scanned file."""
     info = info_from_props(sc.props)
     n = int(_scalar(sc.props["steps"]))
-    buf = RunBuffers.allocate(n, 0)
+    buf = RunBuffers.allocate(n)
     buf.n = n
     buf.t[:] = np.arange(n) * (1.0 / info.control_rate_hz)
     for s in SERIES:

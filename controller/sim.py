@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from . import kinematics, manipulability, solvers
-from .arm import Arm
+from .arm import STATE_COLUMNS, Arm
 from .buffers import CONTROL_COLUMNS, RunBuffers, RunInfo
 from .control import ControlLaw
 from .errors import ScenarioError, SolverFailure
@@ -116,7 +116,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     # no array data.
     m, d, site = arm.model, arm.data, arm.site
     sensors = arm.state
-    q, p = sensors[0:6], sensors[12:15]
+    q, p = sensors[slice(*STATE_COLUMNS["q"])], sensors[slice(*STATE_COLUMNS["tool_p"])]
     row = np.zeros(buf.control.shape[1])
     cols = CONTROL_COLUMNS
     J = row[slice(*cols["J"])].reshape(6, 6)

@@ -37,25 +37,38 @@ class DampedSolve:
     Five MuJoCo calls (A = J J^T, its diagonal + lam^2, the Cholesky factor, the solve, J^T y):
     mju_* functions run plain C loops sized for such small matrices, with less call overhead
     than numpy's or LAPACK's wrappers, and allocate nothing. The diagonal is a strided view made
-    here. A numerically singular A (lam ~ 0 and J singular) falls back to least squares."""
+    here. A numerically singular A (lam ~ 0 and J singular) falls back to least squares.
+    `kernel(J, v, lam2, out)` is the same solve with lam^2 given, as a closure over the scratch
+    (no attribute lookups): what the per-step paths call."""
 
     def __init__(self) -> None:
         self.A = np.empty((6, 6))
         self._diag = self.A.reshape(-1)[::7]
         self._y = np.empty(6)
+        self.kernel = self._bind()
 
     def __call__(self, J: Array, v: Array, lam: float, out: Array) -> Array:
-        A, y = self.A, self._y
-        mujoco.mju_mulMatMatT(A, J, J)
-        np.add(self._diag, lam * lam, out=self._diag)
-        if mujoco.mju_cholFactor(A, PIVOT_MIN) == 6:
-            mujoco.mju_cholSolve(y, A, v)
-        else:  # singular: least squares on the rebuilt A (the factorisation overwrote it)
-            np.dot(J, J.T, out=A)
-            np.add(self._diag, lam * lam, out=self._diag)
-            y[:] = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
-        mujoco.mju_mulMatTVec(out, J, y)
-        return out
+        return self.kernel(J, v, lam * lam, out)
+
+    def _bind(self) -> Callable[[Array, Array, float, Array], Array]:
+        A, diag, y = self.A, self._diag, self._y
+        mul_mat_mat_t, chol, chol_solve, mul_mat_t_vec = (mujoco.mju_mulMatMatT, mujoco.mju_cholFactor,
+                                                          mujoco.mju_cholSolve, mujoco.mju_mulMatTVec)
+        add = np.add
+
+        def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
+            mul_mat_mat_t(A, J, J)
+            add(diag, lam2, out=diag)
+            if chol(A, PIVOT_MIN) == 6:
+                chol_solve(y, A, v)
+            else:  # singular: least squares on the rebuilt A (the factorisation overwrote it)
+                np.dot(J, J.T, out=A)
+                add(diag, lam2, out=diag)
+                y[:] = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
+            mul_mat_t_vec(out, J, y)
+            return out
+
+        return kernel
 
 
 @register("dls", DLSParams, "damped least squares with fixed damping lambda")
@@ -71,25 +84,14 @@ class DLS(ClosedForm):
             self.solve = self._direct()  # type: ignore[method-assign, assignment]
 
     def _direct(self) -> Callable[[Array, Array, Array], SolverResult]:
-        """`solve` as a closure over its arrays: DampedSolve inlined, for the per-call overhead."""
-        r, ds, safety = self.result, self._solve, self.safety
-        A, diag, y, lam, lam2 = ds.A, ds._diag, ds._y, self.lam, self.lam * self.lam
-        uniform, norm_ok, cap = safety.uniform, safety._norm_ok, safety.cap
-        mul_mat_mat_t, chol, chol_solve, mul_mat_t_vec = (mujoco.mju_mulMatMatT, mujoco.mju_cholFactor,
-                                                          mujoco.mju_cholSolve, mujoco.mju_mulMatTVec)
-        add, norm, OK = np.add, mujoco.mju_norm, Status.OK
+        """`solve` as a closure: the damped kernel and the cap, no lookups per call."""
+        r, kernel, lam2, safety = self.result, self._solve.kernel, self.lam * self.lam, self.safety
+        uniform, norm_ok, cap, norm, OK = safety.uniform, safety._norm_ok, safety.cap, mujoco.mju_norm, Status.OK
 
         def solve(J: Array, v: Array, q: Array) -> SolverResult:
             r.ok, r.status, r.alpha = True, OK, 1.0
-            qdot = r.qdot
-            mul_mat_mat_t(A, J, J)
-            add(diag, lam2, out=diag)
-            if chol(A, PIVOT_MIN) == 6:
-                chol_solve(y, A, v)
-                mul_mat_t_vec(qdot, J, y)
-            else:
-                ds(J, v, lam, qdot)
-            if uniform and norm(qdot) > norm_ok:
+            kernel(J, v, lam2, r.qdot)
+            if uniform and norm(r.qdot) > norm_ok:
                 cap(r)
             return r
 
