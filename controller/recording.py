@@ -10,7 +10,7 @@ the weakest direction) are computed vectorised from the buffers here. The record
 schema version, whether the run completed and why it stopped, and the run's own summary; a
 last property (`end`) marks a file written to the end. `read` rebuilds the buffers from the
 recorded series alone, so `metrics.summary` of a read-back file gives the run's numbers.
-Entity paths: notes/recording_layout.md (the README's "Recording layout").
+Entity paths: the README's "Recording layout".
 """
 
 from __future__ import annotations
