@@ -27,9 +27,10 @@ STATE_SIZE = 23
 
 
 @lru_cache(maxsize=4)
-def _compiled(path: str) -> mujoco.MjModel:
-    """The model compiled from its XML once per process (16-19 ms); each Arm takes a copy
-    (about 2.5 ms), so that what one run changes in its model never reaches another."""
+def compiled_model(path: str) -> mujoco.MjModel:
+    """The model compiled from its XML once per process (16-19 ms), shared: each Arm takes a
+    copy (about 2.5 ms), so that what one run changes in its model never reaches another;
+    readers that change nothing (the recording's body poses) use it as it is."""
     return mujoco.MjModel.from_xml_path(path)
 
 
@@ -45,7 +46,7 @@ class Arm:
     """
 
     def __init__(self, scene: Path | None = None) -> None:
-        self.model = copy.copy(_compiled(str(scene or resources.scene_path())))
+        self.model = copy.copy(compiled_model(str(scene or resources.scene_path())))
         self.data = mujoco.MjData(self.model)
         m = self.model
         jids = [m.joint(n).id for n in JOINT_NAMES]

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import chunks, files, resources
-from .arm import JOINT_NAMES
+from .arm import JOINT_NAMES, compiled_model
 from .buffers import RunBuffers, RunInfo
 from .errors import RecordingError
 from .manipulability import KINDS, THRESHOLDS, events
@@ -310,7 +310,6 @@ class Recorder:
         self._rec: Any = None
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
-        self._done = False
 
     @classmethod
     def begin(cls, path: str | Path, *, background: bool = True) -> Recorder:
@@ -370,7 +369,6 @@ class Recorder:
             rec.disconnect()
             self._rec = None
             _rename(self.tmp, self.path)
-            self._done = True
         finally:
             self.abort()
         return self.path
@@ -565,17 +563,11 @@ def _model() -> Any:
     return mujoco.MjModel.from_xml_path(str(resources.arm_path()))
 
 
-@lru_cache(maxsize=1)
-def _scene() -> Any:
-    """The scene every run simulates (the body poses are computed on it, as the run did)."""
-    return mujoco.MjModel.from_xml_path(str(resources.scene_path()))
-
-
 def body_poses(q: Array) -> tuple[list[str], Array, Array]:
     """The moving bodies' names and world poses at joint angles q (m, 6): positions (m, B, 3)
     and quaternions (m, B, 4) [x, y, z, w]. mj_kinematics with qpos = q on the run's scene,
     which is what the run's MjData held at the step (bit for bit)."""
-    m = _scene()
+    m = compiled_model(str(resources.scene_path()))  # the scene every run simulates, compiled once per process
     d = mujoco.MjData(m)
     names = [m.body(b).name for b in range(1, m.nbody)]
     rows = len(q)
