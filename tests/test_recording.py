@@ -19,6 +19,8 @@ from controller.arm import Arm
 from controller.metrics import TIMING_KEYS
 from controller.recording import writer
 
+from .helpers import chunk_steps, every_step
+
 SHORT = {"segments.1.duration": "0.5"}  # circle: 0.2 s hold, 0.5 s circle, 0.5 s hold -> 601 steps
 RERUN = Path(sys.executable).with_name("rerun")
 
@@ -68,7 +70,7 @@ def _temporal(chunks, entity: str, column: str) -> tuple[np.ndarray, list]:
     steps, vals = [], []
     for static, rb in chunks[entity]:
         if not static and column in rb.schema.names:
-            steps += rb.column("step").to_pylist()
+            steps += chunk_steps(rb)
             vals += rb.column(column).to_pylist()
     order = np.argsort(steps, kind="stable")
     return np.asarray(steps)[order], [vals[i] for i in order]
@@ -118,11 +120,24 @@ def test_series_lengths_equal_step_count(runs):
         ch = _chunks(path)
         n = buf.n
         assert summ["steps"] == n
+        extra = writer.extras(info, buf)
+        thinned = 0
         for s in writer.recorded(info):
             steps, vals = _temporal(ch, s.entity, "Scalars:scalars")
-            # Limit lines are constant: drawn from the first to the last step.
-            assert np.array_equal(steps, [0, n - 1] if s.constant else np.arange(n)), s.entity
             assert all(len(v) == len(s.names) for v in vals), s.entity
+            if s.constant:  # limit lines are constant: drawn from the first to the last step
+                assert np.array_equal(steps, [0, n - 1]), s.entity
+                continue
+            # A series that stays equal (bit for bit) over most of the run is recorded at the ends
+            # of its stretches of equal rows only; any other at every step.
+            v = s.values(buf, info, extra)
+            same = [k > 0 and v[k].tobytes() == v[k - 1].tobytes() for k in range(n)]
+            kept = [k for k in range(n) if k in (0, n - 1) or not (same[k] and (k + 1 < n and same[k + 1]))]
+            expected = kept if len(kept) <= n // 2 else list(range(n))
+            assert steps.tolist() == expected, s.entity
+            assert np.array_equal(np.asarray(vals, dtype=np.float64), v[expected]), s.entity
+            thinned += len(expected) < n
+        assert thinned >= 4  # alpha, ok, iterations and s_dot stay constant in these dls runs
         for ep, col in [("world/tool", "Transform3D:translation"), ("world/manipulability/ellipsoid", "Ellipsoids3D:half_sizes"),
                         ("world/twist", "Arrows3D:vectors"), ("world/robot/wrist_3_link", "Transform3D:quaternion")]:
             steps, _ = _temporal(ch, ep, col)
@@ -139,8 +154,7 @@ def test_recorded_numbers_equal_buffers(runs):
     for s in recording.SERIES:
         if not s.readback:
             continue
-        _, vals = _temporal(ch, s.entity, "Scalars:scalars")
-        vals = np.asarray(vals)
+        vals = every_step(*_temporal(ch, s.entity, "Scalars:scalars"), n)
         for j, (field, idx, scale) in enumerate(s.readback):
             ref = getattr(buf, field)[:n]
             ref = ref if idx is None else ref[:, idx]
@@ -151,10 +165,10 @@ def test_recorded_numbers_equal_buffers(runs):
     assert lim == [info.velocity_limit + [-v for v in info.velocity_limit]] * 2
     # Translational singular values against numpy's SVD of J[:3] (an independent reference).
     sv_ref = np.linalg.svd(buf.J[:n, :3, :], compute_uv=False)
-    _, sv = _temporal(ch, "manipulability/translational_sigma", "Scalars:scalars")
-    np.testing.assert_allclose(np.asarray(sv), sv_ref, rtol=0, atol=1e-12)
+    sv = every_step(*_temporal(ch, "manipulability/translational_sigma", "Scalars:scalars"), n)
+    np.testing.assert_allclose(sv, sv_ref, rtol=0, atol=1e-12)
     # Active limits against a per-step loop over the definition.
-    _, act = _temporal(ch, "solver/active_limits", "Scalars:scalars")
+    act = every_step(*_temporal(ch, "solver/active_limits", "Scalars:scalars"), n)
     ref = []
     for k in range(n):
         at_p = [buf.q[k, j] - info.joint_lower[j] < recording.POSITION_LIMIT_TOL

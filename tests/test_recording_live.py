@@ -19,6 +19,8 @@ from controller import metrics, recording, scenario, sim
 from controller.buffers import RunBuffers
 from controller.recording import live
 
+from .helpers import chunk_steps, every_step
+
 
 class FileViewer:
     """An `arrow.Live` whose viewer is a file: what a viewer would receive, in order."""
@@ -43,14 +45,14 @@ def _rows(path: Path) -> tuple[dict[tuple[str, str], tuple[np.ndarray, list]], d
         rb = ch.to_record_batch()
         entity = ch.entity_path.lstrip("/")
         for name in rb.schema.names:
-            if name.startswith("rerun.controls") or name in ("step", "sim_time", "RecordingInfo:start_time"):
+            if name.startswith("rerun.controls") or name in ("sim_time", "RecordingInfo:start_time"):
                 continue  # row ids, the index, when the stream was opened
             key = (entity, name)
             if ch.is_static:
                 static[key] = rb.column(name).to_pylist()[0]
             else:
                 s, v = temporal.setdefault(key, ([], []))
-                s += rb.column("step").to_pylist()
+                s += chunk_steps(rb)
                 v += rb.column(name).to_pylist()
     out = {}
     for key, (s, v) in temporal.items():
@@ -126,6 +128,11 @@ def test_the_viewer_gets_rows_while_the_run_goes_and_ends_with_the_file(tmp_path
     # Path timing knows the target of a step only after the run: it comes with the file's chunks.
     assert ("world/target" in streamed) == (timing == "clock")
     for key, (s, v) in plain_rows.items():
+        if key[0] in streamed and key[1] == "Scalars:scalars":
+            # Sent as the run went, every step; the file records a stretch of equal rows at its ends.
+            np.testing.assert_array_equal(seen_rows[key][0], np.arange(buf.n), err_msg=str(key))
+            np.testing.assert_array_equal(np.asarray(seen_rows[key][1]), every_step(s, v, buf.n), err_msg=str(key))
+            continue
         np.testing.assert_array_equal(seen_rows[key][0], s, err_msg=str(key))
         assert seen_rows[key][1] == v, key
     for key, value in plain_static.items():

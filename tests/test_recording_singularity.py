@@ -1,4 +1,4 @@
-"""What a recording shows at the wrist singularity (schema version 6): the new entities and
+"""What a recording shows at the wrist singularity (schema version 7): the new entities and
 series with their names and lengths, branch events against the branch of the recorded joint
 angles, the weakest-direction arrows against numpy's SVD of J, the first blueprint tab;
 compare and sweep files through `rerun rrd verify` and `rrc inspect`; version 3 files."""
@@ -16,6 +16,8 @@ from rerun.chunk import RrdReader
 
 from controller import cli, compare, kinematics, metrics, recording, scenario, sim, sweep
 from controller.recording import derived, writer
+
+from .helpers import chunk_steps, every_step
 
 RERUN = Path(sys.executable).with_name("rerun")
 # wrist_singularity with a 2 s line: theta5 passes 0 near t = 1.2 s; 1701 steps.
@@ -58,7 +60,7 @@ def _temporal(chunks, entity: str, column: str):
     steps, vals = [], []
     for static, rb in chunks[entity]:
         if not static and column in rb.schema.names:
-            steps += rb.column("step").to_pylist()
+            steps += chunk_steps(rb)
             vals += rb.column(column).to_pylist()
     order = np.argsort(steps, kind="stable")
     return np.asarray(steps)[order], [vals[i] for i in order]
@@ -90,23 +92,23 @@ def test_new_entities_and_series_names_and_lengths(files):
         for entity, names in expected.items():
             assert _static(ch, entity, "SeriesLines:names") == names, entity
             steps, vals = _temporal(ch, entity, "Scalars:scalars")
-            assert np.array_equal(steps, np.arange(n)) and all(len(v) == len(names) for v in vals), entity
+            assert len(every_step(steps, vals, n)) == n and all(len(v) == len(names) for v in vals), entity
         # Spiky series are drawn with MinMax aggregation (policy 5), counts with steps.
         for s in recording.SERIES:
             if s.spiky:
                 assert _static(ch, s.entity, "SeriesLines:aggregation_policy") == [5], s.entity
         # The values against independent references: mm of the buffer's m, log10 of sigma_1/sigma_6,
         # |q| mapped to the limits, the fastest joint's speed over its limit.
-        _, pe = _temporal(ch, "tracking/position_error", "Scalars:scalars")
+        pe = every_step(*_temporal(ch, "tracking/position_error", "Scalars:scalars"), n)
         np.testing.assert_allclose(np.ravel(pe), buf.pos_error[:n] * 1000.0, rtol=1e-15)
         sv = np.linalg.svd(buf.J[:n], compute_uv=False)
-        _, lc = _temporal(ch, "manipulability/log10_condition", "Scalars:scalars")
+        lc = every_step(*_temporal(ch, "manipulability/log10_condition", "Scalars:scalars"), n)
         np.testing.assert_allclose(np.ravel(lc), np.log10(sv[:, 0] / sv[:, -1]), rtol=1e-9)
-        _, qn = _temporal(ch, "joints/position_normalised", "Scalars:scalars")
+        qn = every_step(*_temporal(ch, "joints/position_normalised", "Scalars:scalars"), n)
         lo, hi = np.array(info.joint_lower), np.array(info.joint_upper)
         np.testing.assert_allclose(np.asarray(qn), (buf.q[:n] - lo) / (hi - lo) * 2 - 1, atol=1e-12)
         assert np.all(np.abs(np.asarray(qn)) <= 1.0 + 1e-12)
-        _, sr = _temporal(ch, "joints/speed_ratio", "Scalars:scalars")
+        sr = every_step(*_temporal(ch, "joints/speed_ratio", "Scalars:scalars"), n)
         np.testing.assert_allclose(np.ravel(sr), [max(abs(buf.qdot_cmd[k, j]) / info.velocity_limit[j] for j in range(6))
                                                   for k in range(n)], rtol=1e-12)
         # The solver's threshold: dls-sigma's epsilon as a constant line, none for dls.
@@ -131,7 +133,7 @@ def test_branch_events_match_the_branch_of_the_recorded_joint_angles(files):
         n = rbuf.n
         ref = [kinematics.branch_of(rbuf.q[k]) for k in range(n)]  # the closed-form kinematics, per step
         ch = _chunks(path)
-        _, series = _temporal(ch, "singularity/branch", "Scalars:scalars")
+        series = every_step(*_temporal(ch, "singularity/branch", "Scalars:scalars"), n)
         signs = {"shoulder": ("left", "right"), "elbow": ("up", "down"), "wrist": ("flip", "noflip")}
         expected_events = []
         for j, kind in enumerate(("shoulder", "elbow", "wrist")):
@@ -260,7 +262,8 @@ def test_version_3_files_are_read(tmp_path, files):
     rec.save(path)
     props = writer.properties(info, summ) | {"schema_version": 3}
     rec.log("__properties/run", rr.AnyValues(**props), static=True)
-    times = recording.time_columns(np.arange(n), info.control_rate_hz)
+    # Two timelines then: the control step and sim_time.
+    times = [rr.TimeColumn("step", sequence=np.arange(n)), *recording.time_columns(np.arange(n), info.control_rate_hz)]
     cols = {e: np.column_stack([(getattr(buf, f)[:n] if i is None else getattr(buf, f)[:n, i]) * 1.0 for f, i, _ in rb])
             for e, rb in recording.READBACK[3].items()}
     for e, v in cols.items():
@@ -278,8 +281,26 @@ def test_version_3_files_are_read(tmp_path, files):
     rec.save(tmp_path / "v2.rrd")
     rec.log("__properties/run", rr.AnyValues(**(props | {"schema_version": 2})), static=True)
     rec.disconnect()
-    with pytest.raises(recording.reader.RecordingError, match="schema version 2; this rrc reads versions 3, 4, 5, 6"):
+    with pytest.raises(recording.reader.RecordingError, match="schema version 2; this rrc reads versions 3, 4, 5, 6, 7$"):
         recording.read(tmp_path / "v2.rrd")
+
+
+def test_version_6_files_every_step_are_read_and_must_cover_every_step(tmp_path, files, monkeypatch):
+    """Version 6 recorded every series at every step; 7 records a stretch of equal rows at its
+    ends. A version-6 file reads back to the buffers a version-7 file of the run reads to; one
+    whose series skip steps (as 7 writes them) is refused, naming the series."""
+    path, info, buf, summ = files["dls"]
+    v7 = recording.read(path)
+    assert any(len(v) < buf.n for v in recording.scan(path).values.values())  # 7 thins some series
+    monkeypatch.setattr(writer, "SCHEMA_VERSION", 6)
+    thinned = recording.write(tmp_path / "thinned6.rrd", info, buf, summ)
+    with pytest.raises(recording.reader.RecordingError, match="rows, which do not cover the"):
+        recording.read(thinned)
+    monkeypatch.setattr(writer, "kept_rows", lambda v: np.arange(len(v)))
+    v6 = recording.read(recording.write(tmp_path / "v6.rrd", info, buf, summ))
+    assert recording.scan(tmp_path / "v6.rrd").version == 6 and v6[0] == v7[0] and v6[2] == v7[2]
+    for key, a in v7[1].arrays().items():
+        np.testing.assert_array_equal(getattr(v6[1], key), a, err_msg=key)
 
 
 def test_derived_events_are_the_recorded_events(files):

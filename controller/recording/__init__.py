@@ -4,7 +4,19 @@ rerun (`derived`), the Arrow and chunk code (`arrow`), the static scene and the 
 and `scene` use Rerun's API. Layout: docs/recording-format.md."""
 
 from .arrow import packed, time_columns
-from .derived import active_limits, block_sigma, block_svd, body_poses, branches, events, quat_xyzw, weakest_twist, world_steps
+from .derived import (
+    active_limits,
+    block_sigma,
+    block_svd,
+    body_poses,
+    branches,
+    events,
+    filled,
+    kept_rows,
+    quat_xyzw,
+    weakest_twist,
+    world_steps,
+)
 from .reader import READBACK, Scan, from_scan, info_from_props, read, scan
 from .scene import FIRST_TAB, blueprint, floor_logs, geom_archetypes
 from .schema import (
@@ -39,7 +51,7 @@ __all__ = [
     "LIMIT_COLOR", "POSITION_LIMIT_TOL", "READBACK", "ROT_ELLIPSOID_SCALE", "SCHEMA_VERSION", "SERIES", "SERIES_BY_ENTITY",
     "TARGET_COLOR", "TOOL_COLOR", "TWIST_ANGULAR_SCALE", "TWIST_COLORS", "TWIST_LINEAR_SCALE", "VELOCITY_LIMIT_TOL",
     "WEAKEST_ANGULAR_SCALE", "WEAKEST_LINEAR_SCALE", "WORLD_RATE_HZ", "Recorder", "Scan", "Series", "active_limits",
-    "block_sigma", "block_svd", "blueprint", "body_poses", "branches", "events", "floor_logs", "from_scan",
-    "geom_archetypes", "info_from_props", "lighter", "packed", "quat_xyzw", "read", "scan", "selection", "time_columns",
+    "block_sigma", "block_svd", "blueprint", "body_poses", "branches", "events", "filled", "floor_logs", "from_scan",
+    "geom_archetypes", "info_from_props", "kept_rows", "lighter", "packed", "quat_xyzw", "read", "scan", "selection", "time_columns",
     "used_entities", "weakest_twist", "world_steps", "write",
 ]

@@ -189,11 +189,13 @@ def send_chunks(rec: Any, chunks: Sequence[Any]) -> None:
 
 
 def time_index(steps: np.ndarray, rate_hz: float) -> list[tuple[str, np.ndarray]]:
-    """The `step` and `sim_time` index columns for control steps `steps`: t = k / rate as the
-    simulator computes it, in nanoseconds as rr.TimeColumn(duration=...) stores seconds."""
+    """The `sim_time` index column for control steps `steps`: t = k / rate as the simulator
+    computes it, in nanoseconds as rr.TimeColumn(duration=...) stores seconds. One timeline:
+    each timeline costs Rerun some 30 ns per row of every chunk (files up to version 6 also had
+    `step`; `steps_of` gives k back)."""
     k = np.asarray(steps, dtype=np.int64)
     ns = (k * (1.0 / rate_hz) * 1e9).astype("timedelta64[ns]")
-    return [("step", k), ("sim_time", ns)]
+    return [("sim_time", ns)]
 
 
 def time_columns(steps: Any, rate_hz: float) -> list[Any]:
@@ -201,7 +203,13 @@ def time_columns(steps: Any, rate_hz: float) -> list[Any]:
     import rerun as rr
 
     k = np.asarray(steps, dtype=np.int64)
-    return [rr.TimeColumn("step", sequence=k), rr.TimeColumn("sim_time", duration=k * (1.0 / rate_hz))]
+    return [rr.TimeColumn("sim_time", duration=k * (1.0 / rate_hz))]
+
+
+def steps_of(sim_time_ns: Any, rate_hz: float) -> NDArray[Any]:
+    """The control steps of `sim_time` values [ns] (`time_index`'s inverse: k / rate in ns,
+    truncated, is within a nanosecond of k / rate)."""
+    return np.rint(np.asarray(sim_time_ns, dtype=np.float64) * (rate_hz * 1e-9)).astype(np.int64)
 
 
 # ---------------------------------------------------------------- streams: the rest of Rerun's API rrc uses
@@ -312,3 +320,8 @@ def read_chunks(path: str | Path) -> tuple[bool, list[tuple[str, bool, pa.Record
         has_bp = bool(reader.blueprints())
         out = [(ch.entity_path.lstrip("/"), ch.is_static, ch.to_record_batch()) for ch in reader.store().stream()]
     return has_bp, out
+
+
+def sim_time_ns(rb: pa.RecordBatch) -> NDArray[Any]:
+    """A temporal chunk's `sim_time` column [ns]."""
+    return rb.column("sim_time").cast(pa.int64()).to_numpy()

@@ -71,5 +71,4 @@ def send(rec: Any, info: RunInfo, buf: RunBuffers) -> None:
 
 
 def _at(rec: Any, step: int, rate: float) -> None:
-    rec.set_time("step", sequence=step)
     rec.set_time("sim_time", duration=step / rate)

@@ -288,3 +288,33 @@ def world_steps(n: int, rate_hz: float) -> NDArray[np.intp]:
     return np.append(idx, n - 1) if n and idx[-1] != n - 1 else idx
 
 
+
+
+def kept_rows(values: Array) -> NDArray[np.intp]:
+    """The rows of a series (n, k) that are recorded: the first, the last, and every row whose
+    bits differ from the row before or after it. The rows left out are the inside of a stretch
+    of equal rows, which a line (straight or stepped) through the rows kept draws the same, and
+    which the reader fills back, bit for bit, from the last row kept before them."""
+    n = len(values)
+    if n <= 2:
+        return np.arange(n)
+    bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+    changed = np.any(bits[1:] != bits[:-1], axis=1)  # row k + 1 differs from row k
+    keep = np.empty(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    keep[1:-1] = changed[:-1] | changed[1:]
+    return np.flatnonzero(keep)
+
+
+def filled(steps: NDArray[Any], values: Array, n: int) -> Array | None:
+    """The (n, k) rows of a series recorded at `steps` (increasing, from 0 to n - 1), each step
+    taking the row recorded last at or before it (`kept_rows`' inverse); None if `steps` do not
+    cover 0 .. n - 1 so."""
+    steps = np.asarray(steps)
+    if n == 0:
+        return values[:0] if len(steps) == 0 else None
+    if len(steps) == 0 or steps[0] != 0 or steps[-1] != n - 1 or np.any(np.diff(steps) <= 0):
+        return None
+    if len(steps) == n:
+        return values
+    return values[np.searchsorted(steps, np.arange(n), side="right") - 1]

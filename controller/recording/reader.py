@@ -16,17 +16,19 @@ from ..collision import REPORT_RANGE
 from ..errors import RecordingError
 from ..manipulability import factors
 from ..rotations import Array
-from .arrow import read_chunks
+from .arrow import read_chunks, sim_time_ns, steps_of
+from .derived import filled
 from .schema import SCHEMA_VERSION, SERIES
 
 
 @dataclass
 class Scan:
     """What a recording holds: its `run` properties, and per time-series entity the recorded
-    steps (n,), values (n, k) sorted by step, and series names."""
+    `sim_time`s (m,) [ns] and values (m, k), sorted by time (every step up to version 6; from 7
+    on, a stretch of equal rows at its ends only: `series` gives every step), and series names."""
 
     props: dict[str, Any]
-    steps: dict[str, Array]
+    times: dict[str, Array]
     values: dict[str, Array]
     names: dict[str, list[str]]
     has_blueprint: bool
@@ -46,10 +48,12 @@ class Scan:
 # none). Version 3 (rrc before the recording package) recorded the errors in m and rad, and
 # status, ok and iterations as one entity; its other series read as version 4's do.
 READBACK = {SCHEMA_VERSION: {s.entity: s.readback for s in SERIES if s.readback}}
+# Version 6 recorded the same series at every step (7: a stretch of equal rows at its ends).
+READBACK[6] = READBACK[SCHEMA_VERSION]
 # Versions up to 5 had no path timing: their files read as clock timing (s = t, s_dot = 1, no
 # path deviation).
 _PATH_SERIES = ("tracking/path_deviation", "tracking/path_rot_deviation", "timing/s", "timing/s_dot")
-READBACK[5] = {e: rb for e, rb in READBACK[SCHEMA_VERSION].items() if e not in _PATH_SERIES} | {
+READBACK[5] = {e: rb for e, rb in READBACK[6].items() if e not in _PATH_SERIES} | {
     "manipulability/condition": (("condition", None, 1.0),), "singularity/factors": tuple(("factors", i, 1.0) for i in range(3))}
 READBACK[4] = {e: rb for e, rb in READBACK[5].items() if e != "collision/clearance"}
 READBACK[3] = {e: rb for e, rb in READBACK[4].items() if e not in ("solver/ok", "solver/iterations")} | {
@@ -81,10 +85,10 @@ def scan(path: str | Path) -> Scan:
             overlay = {c: rb.column(c).to_pylist()[0] for c in cols if not c.startswith("rerun.")}
         elif ep == "__properties/end":
             ended = True
-        elif "Scalars:scalars" in cols and "step" in cols:
+        elif "Scalars:scalars" in cols and "sim_time" in cols:
             col = rb.column("Scalars:scalars")
             flat = col.flatten().to_numpy(zero_copy_only=False).astype(np.float64)
-            parts.setdefault(ep, []).append((rb.column("step").to_numpy(), flat.reshape(len(col), -1)))
+            parts.setdefault(ep, []).append((sim_time_ns(rb), flat.reshape(len(col), -1)))
         elif static and "SeriesLines:names" in cols:
             names[ep] = list(rb.column("SeriesLines:names").to_pylist()[0])
         elif static and "LineStrips3D:strips" in cols and ep.endswith(("tool_path", "target_path")):
@@ -98,13 +102,26 @@ def scan(path: str | Path) -> Scan:
                              f"{', '.join(str(v) for v in sorted(READBACK))}")
     if not ended:
         raise RecordingError(f"{path}: the recording does not end with its end marker (truncated or still being written)")
-    steps, values = {}, {}
+    times, values = {}, {}
     for ep, ps in parts.items():
         s = np.concatenate([p[0] for p in ps])
         v = np.concatenate([p[1] for p in ps])
         order = np.argsort(s, kind="stable")
-        steps[ep], values[ep] = s[order], v[order]
-    return Scan(props, steps, values, names, has_bp, ended, paths, overlay)
+        times[ep], values[ep] = s[order], v[order]
+    return Scan(props, times, values, names, has_bp, ended, paths, overlay)
+
+
+def series(sc: Scan, entity: str, n: int) -> Array | None:
+    """The (n, k) values of a recorded series of one run at every step 0 .. n - 1: from version
+    7 on, a stretch of equal rows is recorded at its ends and filled back here
+    (`derived.filled`); before, every step was recorded. None if the file's rows do not give
+    every step so."""
+    times, vals = sc.times.get(entity), sc.values.get(entity)
+    if times is None or vals is None:
+        return np.zeros((0, 0)) if n == 0 else None
+    if sc.version < 7 and len(times) != n:
+        return None
+    return filled(steps_of(times, float(_scalar(sc.props["control_rate_hz"]))), vals, n)
 
 
 def info_from_props(props: dict[str, Any]) -> RunInfo:
@@ -145,11 +162,12 @@ def from_scan(sc: Scan, path: str | Path = "recording") -> tuple[RunInfo, RunBuf
     if "collision/clearance" not in READBACK[sc.version]:  # an older file: clearance not measured
         buf.clearance[:] = REPORT_RANGE
     for entity, readback in READBACK[sc.version].items():
-        vals = sc.values.get(entity)
-        got = 0 if vals is None else len(vals)
-        if got != n or (n and not np.array_equal(sc.steps[entity], np.arange(n))):
-            raise RecordingError(f"{path}: series {entity} has {got} rows, expected {n} (truncated or damaged file)")
-        if n == 0 or vals is None:  # vals is None only when n == 0 (checked above)
+        vals = series(sc, entity, n)
+        if vals is None:
+            got = len(sc.times.get(entity, ()))
+            raise RecordingError(f"{path}: series {entity} has {got} rows, which do not cover the {n} steps "
+                                 "(truncated or damaged file)")
+        if n == 0:
             continue
         for j, (field, idx, scale) in enumerate(readback):
             target = getattr(buf, field)

@@ -211,8 +211,8 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
               selection: tuple[float, float] | None = None, views: dict[str, list[str]] | None = None) -> Any:
     """The first tab, "Singularity & damping" (sigma_6 with the solver's threshold, lambda
     applied, the fastest joint's speed over its limit, the position error and the events, on
-    one linked time axis), then Manipulability, Joints, Tracking and Solver, beside the 3D
-    view; on `sim_time`. With several `prefixes` (`runs/<label>/`), each plot overlays that
+    one linked time axis: zooming one plot zooms the others), then Manipulability, Joints,
+    Tracking and Solver, beside the 3D view; on `sim_time`. With several `prefixes` (`runs/<label>/`), each plot overlays that
     series of every run. Views of entities not in `used` (None: all) are hidden. `selection`
     (t0, t1) [s]: the time selection the file opens with (the first singular stretch). `views`,
     if given, is filled with each time-series view's first entity -> the views' blueprint paths."""
@@ -220,22 +220,24 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
 
     pre = prefixes or [""]
 
-    def ts(name: str, *entities: str, legend: bool = True) -> Any:
+    def ts(name: str, *entities: str, legend: bool = True, linked: bool = False) -> Any:
         visible = used is None or entities[0] in used
+        # Only the first tab's plots share the time axis (a property chunk per view, ~75 us of
+        # writing each: the other tabs' plots each show the whole run and zoom on their own).
         view = rrb.TimeSeriesView(name=name, contents=[f"/{p}{e}" for p in pre for e in entities], visible=visible,
                                   plot_legend=rrb.PlotLegend(visible=legend and len(pre) <= 4, corner="LeftTop"),
-                                  axis_x=rrb.TimeAxis(link="LinkToGlobal"))
+                                  axis_x=rrb.TimeAxis(link="LinkToGlobal") if linked else None)
         if views is not None:
             views.setdefault(entities[0], []).append(view.blueprint_path())
         return view
 
     events = rrb.TextLogView(name="Events", contents=[f"/{p}events" for p in pre])
     first = rrb.Vertical(
-        ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold"),
-        ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa"),
-        ts("Damping lambda applied [m]", "solver/damping"),
-        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", "joints/speed_ratio_limit"),
-        ts("Position error [mm]", "tracking/position_error"),
+        ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold", linked=True),
+        ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa", linked=True),
+        ts("Damping lambda applied [m]", "solver/damping", linked=True),
+        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", "joints/speed_ratio_limit", linked=True),
+        ts("Position error [mm]", "tracking/position_error", linked=True),
         events, name=FIRST_TAB)
     tabs = rrb.Tabs(
         first,

@@ -16,9 +16,9 @@ from ..layout import JOINT_NAMES
 from ..manipulability import KINDS
 from ..rotations import Array
 
-SCHEMA_VERSION = 6  # 5: collision/clearance series, obstacles_json and collisions_json properties; 6: condition
+SCHEMA_VERSION = 7  # 5: collision/clearance series, obstacles_json and collisions_json properties; 6: condition
 # number and factors recomputed on read, not stored; path timing series (path deviation, s, s_dot)
-# and the timing_json property
+# and the timing_json property; 7: a stretch of equal rows of a series recorded at its ends only
 APPLICATION_ID = "rrc"
 JOINT_LABELS = [n.removesuffix("_joint") for n in JOINT_NAMES]
 JOINT_COLORS = [(230, 85, 13), (49, 130, 189), (49, 163, 84), (117, 107, 177), (214, 39, 40), (140, 86, 75)]

@@ -41,6 +41,7 @@ from .derived import (
     branches,
     events,
     factor_ratio,
+    kept_rows,
     quat_xyzw,
     weakest_twist,
     world_steps,
@@ -243,8 +244,9 @@ def recorded(info: RunInfo, series: list[Series] = SERIES) -> list[Series]:
 
 def series_batches(info: RunInfo, buf: RunBuffers, extra: dict[str, Array], prefix: str = "",
                    series: list[Series] | None = None) -> list[arrow.Batch]:
-    """Every time series under `prefix`: one record batch at the control rate, one of the
-    constant lines at the first and last step."""
+    """Every time series under `prefix`: one record batch at the control rate, one per set of
+    `kept_rows` of the series that stay equal over most of the run (a stretch of equal rows is
+    recorded at its ends), one of the constant lines at the first and last step."""
     n = buf.n
     if not n:
         return []
@@ -252,13 +254,21 @@ def series_batches(info: RunInfo, buf: RunBuffers, extra: dict[str, Array], pref
     ends = np.unique([0, n - 1])
     full = arrow.Batch(arrow.time_index(np.arange(n), rate), n)
     const = arrow.Batch(arrow.time_index(ends, rate), len(ends))
+    thinned: dict[bytes, arrow.Batch] = {}
     for s in recorded(info, SERIES if series is None else series):
         values = s.values(buf, info, extra)
         if s.constant:
             const.add(prefix + s.entity, "Scalars", "scalars", values[ends])
-        else:
+            continue
+        rows = kept_rows(values)
+        if len(rows) > n // 2:  # a batch of its own would cost more than the rows it saves
             full.add(prefix + s.entity, "Scalars", "scalars", values)
-    return [full, const]
+            continue
+        key = rows.tobytes()
+        if key not in thinned:
+            thinned[key] = arrow.Batch(arrow.time_index(rows, rate), len(rows))
+        thinned[key].add(prefix + s.entity, "Scalars", "scalars", values[rows])
+    return [full, const, *thinned.values()]
 
 
 def paths(static: arrow.Batch, buf: RunBuffers, tool: str = "world/tool_path", target: str | None = "world/target_path",
