@@ -55,6 +55,7 @@ import numpy as np
 
 from controller import cli, collision, scenario, sim, solvers
 from controller.arm import JOINT_NAMES, TOOL_SITE, Arm
+from controller.timing import native
 from controller.trajectory import Trajectory
 from tests import reference_solvers  # the adaptive solvers before issue 19
 
@@ -307,8 +308,9 @@ def machine() -> str:
             if line.startswith("model name"):
                 cpu = line.split(":", 1)[1].strip()
                 break
+    step = "compiled" if native.load("step") is not None else f"Python ({native.reason.get('step')})"
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, MuJoCo {mujoco.__version__}, "
-            f"numpy {np.__version__}, {time.strftime('%Y-%m-%d %H:%M %Z')}")
+            f"numpy {np.__version__}, path timing step {step}, {time.strftime('%Y-%m-%d %H:%M %Z')}")
 
 
 def main(argv: list[str] | None = None) -> int:

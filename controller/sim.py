@@ -30,6 +30,7 @@ from .scenario_data import Scenario
 from .solvers.collision_limit import CollisionLimit
 from .timing import deviation
 from .timing import law as path_law
+from .timing import step as path_step
 from .trajectory import Trajectory
 
 BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
@@ -168,26 +169,15 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
     more = range(substeps - 1)
     warnings = [arm.data.warning[w] for w in BAD_STATE_WARNINGS]
     clock = time.perf_counter
-    # Path timing (controller/timing/law.py): u = s / dt, the reference's position on the
-    # nominal grid, advances by s_dot per step; `ref` is the interpolated table row (p_d,
-    # conj(q_d), v_d, q'), `qff` the feed-forward, `vfb` the twist left to the solver.
+    # Path timing (controller/timing/law.py, step.py): u = s / dt, the reference's position on
+    # the nominal grid, advances by s_dot per step; the solver gets the twist the feed-forward
+    # leaves, `vfb`.
     if plan is not None:
-        tab, slope, plan_sd, plan_feed = list(plan.table), list(plan.slope), plan.s_dot.tolist(), plan.feed.tolist()
-        ref = np.zeros(path_law.WIDTH)
-        cl = path_law.COLUMNS
-        ref_p, ref_q, ref_v, ref_qp, ref_joints = (ref[slice(*cl[c])] for c in ("p", "quat_conj", "twist", "qprime", "q"))
-        qff, qfb, jq, vfb = np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6)
-        kq = ctl.gain_position
-        e_p, e_r = law_out[:3], law_out[3:6]
-        guarded = not plan.feasible_at_nominal
-        guard = path_law.Guard(limits.velocity, limits.acceleration, dt).check
-        # mju_* on these short vectors cost a fraction of numpy's ufunc calls
-        scl, add_to, add_to_scl, add_scl, sub, mat_vec = (mujoco.mju_scl, mujoco.mju_addTo, mujoco.mju_addToScl,
-                                                          mujoco.mju_addScl, mujoco.mju_sub, mujoco.mju_mulMatVec)
-        u_end = float(steps - 1)
-        u, s_dot, ratio = 0.0, plan_sd[0], 1.0
-        lag_p, lag_r, sd_min, dsd = 1.0 / path_law.LAG_POSITION, 1.0 / path_law.LAG_ROTATION, path_law.S_DOT_MIN, path_law.S_DDOT_MAX * dt
-        l_u, l_sd = [0.0] * max_steps, [0.0] * max_steps
+        pstep = path_step.PathStep(plan, limits.velocity, limits.acceleration, ctl.gain_position, dt, q=q_ctl, J=J,
+                                   v=law.v, e=law.e, qdot=qdot)
+        reference, feed, finish = pstep.reference, pstep.feed, pstep.finish
+        ref_p, ref_q, ref_v, vfb = pstep.ref_p, pstep.ref_q, pstep.ref_v, pstep.vfb
+    done = False  # path timing: the path's end reached
     n = 0
     rows_at = rows_every if on_rows is not None and rows_every > 0 else -1  # -1: never
     restore_stdout = mute_native_stdout()
@@ -206,23 +196,11 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
                     v = twist(target_p[k], target_q[k], target_v[k])
                     res = solve(J, v, q_ctl)
                 else:
-                    i = int(u)
-                    add_scl(ref, tab[i], slope[i], u - i)
-                    if s_dot != 1.0:
-                        scl(ref_v, ref_v, s_dot)
-                    v = twist(ref_p, ref_q, ref_v)
-                    if plan_feed[i]:
-                        sub(qfb, ref_joints, q_ctl)
-                        scl(qff, ref_qp, s_dot)
-                        add_to_scl(qff, qfb, kq)
-                        mat_vec(jq, J, qff)
-                        sub(vfb, v, jq)
-                        res = solve(J, vfb, q_ctl)
-                        add_to(qdot, qff)
-                    else:
-                        res = solve(J, v, q_ctl)
-                    if guarded:  # a feasible scripted timing needs no guard: the solver's limits hold
-                        ratio = guard(qdot)
+                    reference()
+                    twist(ref_p, ref_q, ref_v)
+                    feed()
+                    res = solve(J, vfb, q_ctl)
+                    done = finish()
             except Exception as exc:  # any solver bug becomes a clean stop
                 raise SolverFailure(f"step {k} (t = {k * dt:.3f} s): solver {name} raised {type(exc).__name__}: {exc}") from exc
             b_time[k] = clock() - t0  # [s] for now: a numpy store keeps no float object alive
@@ -249,22 +227,9 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
                 for _ in more:
                     robot.servo(ctrl)
                     mj_step(m, d)
-            if plan is not None:
-                l_u[k], l_sd[k] = u, s_dot
-                if u >= u_end:
-                    info.completed = True
-                    break
-                # the next s_dot: the plan's, less where the arm lags or the speed was capped
-                target_sd = plan_sd[i] + (u - i) * (plan_sd[i + 1] - plan_sd[i])
-                if plan_feed[i]:
-                    lag = max(norm(e_p) * lag_p, norm(e_r) * lag_r)
-                    if lag > 1.0:
-                        target_sd /= lag
-                    if ratio > 1.0:
-                        target_sd = min(target_sd, s_dot / ratio)
-                target_sd = max(target_sd, sd_min)
-                s_dot = min(max(target_sd, s_dot - dsd), s_dot + dsd, 1.0)
-                u = min(u + s_dot, u_end)
+            if done:
+                info.completed = True
+                break
             if stop_check is not None and (reason := stop_check()):
                 info.stop_reason = f"step {k} (t = {k * dt:.3f} s): {reason}"
                 break
@@ -272,7 +237,7 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
             if plan is None:
                 info.completed = True
             else:
-                s_at = l_u[n - 1] * dt
+                s_at = float(pstep.u_log[n - 1]) * dt
                 where = next((nm for nm, a, b in info.segments if a <= s_at < b), "the end")
                 info.stop_reason = (f"path timing: the path's end not reached in {max_steps * dt:.2f} s (twice the planned "
                                     f"{plan.duration:.2f} s + 2 s): s = {s_at:.3f} of {traj.duration:.3f} s, in {where}")
@@ -305,9 +270,9 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
         buf.s[:n] = times[:n]
         buf.s_dot[:n] = 1.0
     else:
-        u_k = np.asarray(l_u[:n])
+        u_k = pstep.u_log[:n]
         buf.s[:n] = u_k * dt
-        buf.s_dot[:n] = l_sd[:n]
+        buf.s_dot[:n] = pstep.sd_log[:n]
         rows = plan.reference(u_k)
         buf.target_p[:n] = rows[:, slice(*path_law.COLUMNS["p"])]
         qt = rows[:, slice(*path_law.COLUMNS["quat_conj"])] * [1.0, -1.0, -1.0, -1.0]

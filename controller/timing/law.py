@@ -16,7 +16,7 @@ Before the loop (`plan`), on the run's nominal step grid s_k = k dt (the clock-t
     intervals that meet there, linear in between; computed with the limits times
     PLAN_MARGIN so that the feedback has headroom; 1 where the path is out of reach (nothing
     can be planned there).
-Each step (inlined in `sim.run`, a few small numpy calls):
+Each step (step.py, compiled from step.c):
   1. the reference at s, interpolated: p_d, q_d, v_d s_dot;
   2. where the path is in reach, the planned joint motion is commanded as it is,
      qdot_ff = q'(s) s_dot + k_p (q(s) - q) (its rate, and the position gain k_p on the error
@@ -27,7 +27,7 @@ Each step (inlined in `sim.run`, a few small numpy calls):
      followed (out of reach, no feed-forward) on everything. The joint-space term matters
      near a singularity: there a damped solver cannot correct an error along the weak
      direction (it is what the damping holds back), and the joint path can;
-  3. `Guard`: the total command within the speed limits (uniform scaling, direction kept) and
+  3. the guard: the total command within the speed limits (uniform scaling, direction kept) and
      the acceleration limits (the change scaled, direction kept), as the closed-form solvers'
      safety step does;
   4. the next s_dot: the planned one, reduced where the arm falls behind (the position error
@@ -44,10 +44,8 @@ duration plus MAX_EXTRA) with a stop reason that names where it was.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from ..kinematics import branch_of
@@ -190,44 +188,3 @@ def _build(traj: Trajectory, q0: Array, vmax: Array, amax: Array | None, dt: flo
 
 def _max_steps(duration: float, dt: float) -> int:
     return int(np.ceil((MAX_FACTOR * duration + MAX_EXTRA) / dt)) + 1
-
-
-class Guard:
-    """The total command within the speed limits vmax (6,) [rad/s] (uniform scaling) and the
-    acceleration limits amax (6,) [rad/s^2] (the change since the last command scaled, None:
-    off), in place; `check(qdot)` returns the speed ratio it divided by (1 if none). A bound
-    closure: it runs every step."""
-
-    def __init__(self, vmax: Array, amax: Array | None, dt: float) -> None:
-        self.check = self._bind(np.asarray(vmax, float), amax, dt)
-
-    @staticmethod
-    def _bind(vmax: Array, amax: Array | None, dt: float) -> Callable[[Array], float]:
-        prev, d, t = np.zeros(6), np.zeros(6), np.zeros(6)
-        inv_v = 1.0 / vmax
-        v_ok = float(vmax.min()) * (1.0 - 1e-9)
-        accel = amax is not None
-        inv_da = 1.0 / (np.asarray(amax, float) * dt) if amax is not None else np.zeros(6)
-        a_ok = 1.0 / float(inv_da.max()) * (1.0 - 1e-9) if accel else np.inf
-        # mju_* and one numpy multiply: np.clip's and np.divide's Python wrappers cost more than
-        # the arithmetic (a step scaled twice took 7 us). Scaling by 1 / ratio leaves a joint at
-        # most an ulp over its limit, which the checks' rounding tolerance (1e-9) covers.
-        norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
-
-        def check(qdot: Array) -> float:
-            ratio = 1.0
-            if not norm(qdot) <= v_ok:  # |qdot|_2 below the smallest limit: every joint within its own
-                ratio = max(1.0, max(map(abs, mul(qdot, inv_v, out=t).tolist())))
-                if ratio > 1.0:
-                    scl(qdot, qdot, 1.0 / ratio)
-            if accel:
-                sub(d, qdot, prev)
-                if not norm(d) <= a_ok:
-                    r = max(map(abs, mul(d, inv_da, out=t).tolist()))
-                    if r > 1.0:
-                        scl(d, d, 1.0 / r)
-                        add(qdot, prev, d)
-            copy(prev, qdot)
-            return ratio
-
-        return check

@@ -1,0 +1,107 @@
+"""Compile a C source of this package against the MuJoCo that Python loaded, once, and load it
+with ctypes.
+
+The library is cached by the hash of its source, the MuJoCo version and the flags, in
+$RRC_CACHE_DIR, else $XDG_CACHE_HOME/rrc, else ~/.cache/rrc (if none can be written, a folder
+in the temporary directory), and written under a temporary
+name and renamed, so that processes starting together (a sweep's workers) never load a
+half-written file. Without a C compiler, MuJoCo's headers or a writable cache, `load`
+returns None and says why in `reason`: the caller then runs its Python twin, which gives the
+same numbers. RRC_NATIVE=0 in the environment makes `load` return None too.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+import mujoco
+
+# -ffp-contract=off: no fused multiply-adds, so that the C arithmetic rounds as Python's does
+FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+reason: dict[str, str] = {}  # source name -> why it is not loaded
+_loaded: dict[str, ctypes.CDLL | None] = {}
+
+
+def cache_dir() -> Path:
+    if os.environ.get("RRC_CACHE_DIR"):
+        return Path(os.environ["RRC_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "rrc"
+
+
+def _compiler() -> list[str] | None:
+    cc = shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")
+    return cc if cc and shutil.which(cc[0]) else None
+
+
+def _mujoco_library() -> Path | None:
+    here = Path(mujoco.__file__).parent
+    found = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
+    return found[0] if found else None
+
+
+def load(name: str) -> ctypes.CDLL | None:
+    """The compiled library of `name`.c (this folder), or None (then `reason[name]` says why)."""
+    if os.environ.get("RRC_NATIVE", "1") == "0":
+        reason[name] = "RRC_NATIVE=0"
+        return None
+    if name not in _loaded:
+        _loaded[name] = _build(name)
+    return _loaded[name]
+
+
+def _build(name: str) -> ctypes.CDLL | None:
+    source = Path(__file__).with_name(f"{name}.c")
+    cc, lib = _compiler(), _mujoco_library()
+    include = Path(mujoco.__file__).parent / "include"
+    if cc is None:
+        reason[name] = "no C compiler (set CC)"
+        return None
+    if lib is None or not (include / "mujoco" / "mujoco.h").exists():
+        reason[name] = f"MuJoCo's library or headers not found in {include.parent}"
+        return None
+    key = hashlib.sha256(b"\0".join([source.read_bytes(), mujoco.__version__.encode(), " ".join(FLAGS).encode(),
+                                     sys.platform.encode(), str(lib).encode()])).hexdigest()[:16]
+    file = f"{name}-{key}.so"
+    folders = (cache_dir(), Path(tempfile.gettempdir()) / f"rrc-{os.getuid()}")  # the cache, else /tmp
+    for folder in folders:
+        if (folder / file).exists():
+            return _open(name, folder / file)
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}-", suffix=".so")
+            os.close(fd)
+        except OSError as exc:
+            reason[name] = f"cache {folder} not writable: {exc}"
+            continue
+        cmd = [*cc, *FLAGS, "-I", str(include), str(source), "-o", tmp, str(lib), f"-Wl,-rpath,{lib.parent}"]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+            failed = f"failed: {done.stderr.strip()[-400:]}" if done.returncode != 0 else ""
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            failed = str(exc)
+        if failed:
+            reason[name] = f"{' '.join(cmd)} {failed}"
+            Path(tmp).unlink(missing_ok=True)
+            return None
+        os.replace(tmp, folder / file)
+        return _open(name, folder / file)
+    return None
+
+
+def _open(name: str, path: Path) -> ctypes.CDLL | None:
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError as exc:
+        reason[name] = f"{path}: {exc}"
+        return None
