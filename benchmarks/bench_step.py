@@ -53,9 +53,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import mujoco
 import numpy as np
 
-from controller import cli, collision, scenario, sim, solvers
+from controller import cli, collision, native, scenario, sim, solvers
 from controller.arm import JOINT_NAMES, TOOL_SITE, Arm
-from controller.timing import native
+from controller.timing import step as path_step
 from controller.trajectory import Trajectory
 from tests import reference_solvers  # the adaptive solvers before issue 19
 
@@ -308,7 +308,7 @@ def machine() -> str:
             if line.startswith("model name"):
                 cpu = line.split(":", 1)[1].strip()
                 break
-    step = "compiled" if native.load("step") is not None else f"Python ({native.reason.get('step')})"
+    step = "compiled" if native.load(path_step.SOURCE) is not None else f"Python ({native.reason.get('step')})"
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, MuJoCo {mujoco.__version__}, "
             f"numpy {np.__version__}, path timing step {step}, {time.strftime('%Y-%m-%d %H:%M %Z')}")
 

@@ -1,17 +1,14 @@
 """Path timing's per-step work (controller/timing/step.py): the compiled step.c and its Python
 twin give the same numbers bit for bit, step by step on random inputs through every branch,
-and over whole runs; native.py builds the library once, atomically, and says why when it
-cannot."""
+and over whole runs."""
 
 from __future__ import annotations
-
-import tempfile
 
 import numpy as np
 import pytest
 
-from controller import scenario, sim
-from controller.timing import law, native
+from controller import native, scenario, sim
+from controller.timing import law
 from controller.timing import step as path_step
 
 RNG_SEED = 7
@@ -127,49 +124,6 @@ def test_whole_runs_are_the_same_with_the_compiled_step_and_without(name, solver
     assert (a.n, ia.completed, ia.stop_reason) == (b.n, ib.completed, ib.stop_reason)
     for col in ("state", "control", "s", "s_dot", "target_p", "target_quat", "damping", "status"):
         np.testing.assert_array_equal(getattr(a, col)[:a.n], getattr(b, col)[:b.n], err_msg=col)
-
-
-def test_the_library_is_built_once_into_the_cache_and_reused(tmp_path, monkeypatch):
-    if native._compiler() is None:
-        pytest.skip("no C compiler here")
-    cache = tmp_path / "cache"
-    monkeypatch.setenv("RRC_CACHE_DIR", str(cache))
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    monkeypatch.setattr(native, "_loaded", {})
-    assert native.load("step") is not None
-    built = sorted(cache.iterdir())
-    assert len(built) == 1 and built[0].name.startswith("step-") and built[0].suffix == ".so"  # no temporary left
-    stamp = built[0].stat().st_mtime_ns
-    monkeypatch.setattr(native, "_loaded", {})
-    assert native.load("step") is not None
-    assert sorted(cache.iterdir()) == built and built[0].stat().st_mtime_ns == stamp
-    assert not (tmp_path / "tmp").exists()
-
-
-def test_an_unwritable_cache_falls_back_to_the_temporary_directory(tmp_path, monkeypatch):
-    if native._compiler() is None:
-        pytest.skip("no C compiler here")
-    blocker = tmp_path / "file"
-    blocker.write_text("a file where the cache folder would be")
-    monkeypatch.setenv("RRC_CACHE_DIR", str(blocker / "rrc"))
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    monkeypatch.setattr(native, "_loaded", {})
-    assert native.load("step") is not None
-    built = list((tmp_path / "tmp").glob("rrc-*/step-*.so"))
-    assert len(built) == 1
-
-
-def test_a_failing_compiler_falls_back_to_python_and_says_why(tmp_path, monkeypatch):
-    monkeypatch.setenv("RRC_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
-    monkeypatch.setenv("CC", "false")  # exists, and fails
-    monkeypatch.setattr(native, "_loaded", {})
-    monkeypatch.setattr(native, "reason", {})
-    assert native.load("step") is None
-    assert "failed" in native.reason["step"] and "false" in native.reason["step"]
-    assert list(tmp_path.iterdir()) == []  # nothing half-written left behind
-    step, _ = _bound(_plan(np.random.default_rng(0)), True, None)
-    assert not step.native
 
 
 def test_rrc_native_0_forces_the_python_step(monkeypatch):

@@ -8,18 +8,23 @@ J is. The price is a tracking error everywhere, also far from singularities.
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import cast
 
 import mujoco
 import numpy as np
 
+from .. import native
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
 from .linalg import PIVOT_MIN
 from .registry import register
+
+SOURCE = Path(__file__).with_name("damped_solve.c")
 
 
 @dataclass(frozen=True)
@@ -31,23 +36,37 @@ class DampedSolve:
     """out (6,) = J^T (J J^T + lam^2 I)^-1 v, with its scratch made once.
 
     Five MuJoCo calls (A = J J^T, its diagonal + lam^2, the Cholesky factor, the solve, J^T y):
-    mju_* functions run plain C loops sized for such small matrices, with less call overhead
-    than numpy's or LAPACK's wrappers, and allocate nothing. The diagonal is a strided view made
-    here. A numerically singular A (lam ~ 0 and J singular) falls back to least squares.
-    `kernel(J, v, lam2, out)` is the same solve with lam^2 given, as a closure over the scratch
-    (no attribute lookups): what the per-step paths call."""
+    mju_* functions run plain C loops sized for such small matrices and allocate nothing. From
+    Python each costs a pybind call of about 0.6 us, more than its arithmetic, so the five are
+    one compiled call when `damped_solve.c` builds (controller/native.py; `native` says whether
+    it did), with the same numbers bit for bit; the arrays' addresses are taken once per set of
+    arrays (the loop passes the same ones every step). A numerically singular A (lam ~ 0 and J
+    singular) falls back to least squares. `kernel(J, v, lam2, out)` is the same solve with
+    lam^2 given, as a closure over the scratch (no attribute lookups): what the per-step paths
+    call. `native_ok=False`: the Python calls only."""
 
-    def __init__(self) -> None:
+    def __init__(self, native_ok: bool = True) -> None:
         self.A = np.empty((6, 6))
         self._diag = self.A.reshape(-1)[::7]
         self._y = np.empty(6)
-        self.kernel = self._bind()
+        lib = native.load(SOURCE) if native_ok else None
+        self.native = lib is not None
+        self.kernel = self._bind() if lib is None else self._bind_native(lib)
 
     def __call__(self, J: Array, v: Array, lam: float, out: Array) -> Array:
         return self.kernel(J, v, lam * lam, out)
 
-    def _bind(self) -> Callable[[Array, Array, float, Array], Array]:
+    def _singular(self, J: Array, v: Array, lam2: float, out: Array) -> Array:
+        """Least squares on the rebuilt A (the factorisation overwrote it)."""
         A, diag, y = self.A, self._diag, self._y
+        np.dot(J, J.T, out=A)
+        np.add(diag, lam2, out=diag)
+        y[:] = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
+        mujoco.mju_mulMatTVec(out, J, y)
+        return out
+
+    def _bind(self) -> Callable[[Array, Array, float, Array], Array]:
+        A, diag, y, singular = self.A, self._diag, self._y, self._singular
         mul_mat_mat_t, chol, chol_solve, mul_mat_t_vec = (mujoco.mju_mulMatMatT, mujoco.mju_cholFactor,
                                                           mujoco.mju_cholSolve, mujoco.mju_mulMatTVec)
         add = np.add
@@ -55,16 +74,46 @@ class DampedSolve:
         def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
             mul_mat_mat_t(A, J, J)
             add(diag, lam2, out=diag)
-            if chol(A, PIVOT_MIN) == 6:
-                chol_solve(y, A, v)
-            else:  # singular: least squares on the rebuilt A (the factorisation overwrote it)
-                np.dot(J, J.T, out=A)
-                add(diag, lam2, out=diag)
-                y[:] = cast(Array, np.linalg.lstsq(A, v, rcond=None)[0])  # float64 (numpy types it as floating)
+            if chol(A, PIVOT_MIN) != 6:
+                return singular(J, v, lam2, out)
+            chol_solve(y, A, v)
             mul_mat_t_vec(out, J, y)
             return out
 
         return kernel
+
+    def _bind_native(self, lib: ctypes.CDLL) -> Callable[[Array, Array, float, Array], Array]:
+        c = lib.rrc_damped_solve
+        c.argtypes, c.restype = [ctypes.c_void_p, ctypes.c_double], ctypes.c_int
+        python, singular = self._bind(), self._singular
+        b = _Bound(A=self.A.ctypes.data, y=self._y.ctypes.data, pivot_min=PIVOT_MIN)
+        self._b = b  # alive as long as the kernel
+        at = ctypes.addressof(b)
+        bJ = bv = bo = None  # the arrays whose addresses b holds
+
+        def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
+            nonlocal bJ, bv, bo
+            if J is not bJ or v is not bv or out is not bo:
+                if not (_c_array(J, (6, 6)) and _c_array(v, (6,)) and _c_array(out, (6,))):
+                    return python(J, v, lam2, out)
+                bJ, bv, bo = J, v, out
+                b.J, b.v, b.out = J.ctypes.data, v.ctypes.data, out.ctypes.data
+            if c(at, lam2):
+                return out
+            return singular(J, v, lam2, out)
+
+        return kernel
+
+
+class _Bound(ctypes.Structure):
+    """damped_solve.c's Bound."""
+
+    _fields_ = [("J", ctypes.c_void_p), ("v", ctypes.c_void_p), ("out", ctypes.c_void_p), ("A", ctypes.c_void_p),
+                ("y", ctypes.c_void_p), ("pivot_min", ctypes.c_double)]
+
+
+def _c_array(x: Array, shape: tuple[int, ...]) -> bool:
+    return x.shape == shape and x.dtype == np.float64 and x.flags.c_contiguous and x.flags.writeable
 
 
 @register("dls", DLSParams, "damped least squares with fixed damping lambda")

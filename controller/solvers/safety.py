@@ -38,6 +38,7 @@ the speed limits, so it is within them too. Status ACCEL.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -88,6 +89,7 @@ class Safety:
         self._d = np.zeros(6)
         # as in `cap`: a change whose 2-norm is below the smallest window holds on every joint
         self._da_norm_ok = float(self._da.min()) * (1.0 - 1e-9)
+        self.limit_change = self._bind_limit_change()
 
     def slow(self, J: Array, Jw: Array, vw: Array, svd: SVD, r: SolverResult) -> None:
         """Approach scaling of vw (6,) in place; J the unweighted Jacobian, Jw = W J, svd its SVD
@@ -136,16 +138,23 @@ class Safety:
             if r.status == Status.OK or r.status == Status.SLOWED:
                 r.status = Status.SCALED
 
-    def limit_change(self, r: SolverResult) -> None:
-        """Scale the change of r.qdot since the last command to the acceleration limits,
-        keeping its direction (see the module docstring); remembers r.qdot as the last command."""
-        d = self._d
-        np.subtract(r.qdot, self.prev, out=d)
-        if not mujoco.mju_norm(d) <= self._da_norm_ok:  # also for NaN: the ratio below is then NaN
-            ratio = max(map(abs, np.divide(d, self._da, out=self._t).tolist()))
-            if ratio > 1.0:
-                d /= ratio
-                np.clip(d, self._neg_da, self._da, out=d)  # rounding: the window holds exactly
-                np.add(self.prev, d, out=r.qdot)
-                r.status = Status.ACCEL
-        self.prev[:] = r.qdot
+    def _bind_limit_change(self) -> Callable[[SolverResult], None]:
+        """`limit_change(r)`: scale the change of r.qdot since the last command to the
+        acceleration limits, keeping its direction (see the module docstring); remembers r.qdot
+        as the last command. A closure over its arrays: it runs every step."""
+        d, prev, t, da, neg_da, ok = self._d, self.prev, self._t, self._da, self._neg_da, self._da_norm_ok
+        subtract, divide, add, clip, copyto, norm, ACCEL = np.subtract, np.divide, np.add, np.clip, np.copyto, mujoco.mju_norm, Status.ACCEL
+
+        def limit_change(r: SolverResult) -> None:
+            qdot = r.qdot
+            subtract(qdot, prev, out=d)
+            if not norm(d) <= ok:  # also for NaN: the ratio below is then NaN
+                ratio = max(map(abs, divide(d, da, out=t).tolist()))
+                if ratio > 1.0:
+                    divide(d, ratio, out=d)
+                    clip(d, neg_da, da, out=d)  # rounding: the window holds exactly
+                    add(prev, d, out=qdot)
+                    r.status = ACCEL
+            copyto(prev, qdot)
+
+        return limit_change

@@ -1,6 +1,6 @@
 /* Path timing's per-step work (controller/timing/step.py holds its Python twin, PyStep, and
  * says what each part does; law.py the method). Compiled on first use against the MuJoCo
- * that Python loaded (native.py), and called through ctypes: a call costs about 0.15 us
+ * that Python loaded (controller/native.py), and called through ctypes: a call costs about 0.15 us
  * where the same dozen mju_* calls from Python cost 5 us, more than the rest of the step.
  *
  * It calls the same mju_* functions in the same order as PyStep, and its scalar arithmetic

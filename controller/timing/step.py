@@ -8,7 +8,7 @@ and the solver:
     done = step.finish()               # qdot += qff, Guard, u and s_dot logged, the next ones
 
 `finish` returns True when the path's end is reached (the step's u and s_dot are logged, the
-next are not computed). The calls are the compiled step.c when it can be built (native.py),
+next are not computed). The calls are the compiled step.c when it can be built (controller/native.py),
 else their Python twin here; both call the same mju_* functions in the same order and give
 the same numbers bit for bit. From Python, these dozen calls on 6-vectors cost about 5 us a
 step, as much as the rest of the step; compiled, about 0.5 us.
@@ -19,13 +19,16 @@ from __future__ import annotations
 import ctypes
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from .. import native
 from ..rotations import Array
-from . import law, native
+from . import law
 
+SOURCE = Path(__file__).with_name("step.c")
 _P, _D, _L, _I = ctypes.c_void_p, ctypes.c_double, ctypes.c_long, ctypes.c_int
 _ARRAYS = ("table", "slope", "plan_sd", "plan_feed", "ref", "q", "J", "v", "qdot", "qff", "qfb", "jq", "vfb", "e",
            "inv_v", "inv_da", "prev", "d", "u_log", "sd_log")
@@ -87,7 +90,7 @@ class PathStep:
             x = getattr(self, a)
             if x.dtype != np.float64 or not x.flags.c_contiguous:
                 raise ValueError(f"{a} must be a C-contiguous float64 array")
-        lib = native.load("step") if native_ok else None
+        lib = native.load(SOURCE) if native_ok else None
         self.native = lib is not None
         calls = self._native(lib) if lib is not None else self._python()
         self.reference, self.feed, self.finish = calls

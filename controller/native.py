@@ -1,5 +1,5 @@
 """Compile a C source of this package against the MuJoCo that Python loaded, once, and load it
-with ctypes.
+with ctypes (timing/step.c, solvers/damped_solve.c).
 
 The library is cached by the hash of its source, the MuJoCo version and the flags, in
 $RRC_CACHE_DIR, else $XDG_CACHE_HOME/rrc, else ~/.cache/rrc (if none can be written, a folder
@@ -27,7 +27,7 @@ import mujoco
 
 # -ffp-contract=off: no fused multiply-adds, so that the C arithmetic rounds as Python's does
 FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
-reason: dict[str, str] = {}  # source name -> why it is not loaded
+reason: dict[str, str] = {}  # source stem -> why it is not loaded
 _loaded: dict[str, ctypes.CDLL | None] = {}
 
 
@@ -49,18 +49,18 @@ def _mujoco_library() -> Path | None:
     return found[0] if found else None
 
 
-def load(name: str) -> ctypes.CDLL | None:
-    """The compiled library of `name`.c (this folder), or None (then `reason[name]` says why)."""
+def load(source: Path) -> ctypes.CDLL | None:
+    """The compiled library of the C file `source`, or None (then `reason[source.stem]` says why)."""
+    name = source.stem
     if os.environ.get("RRC_NATIVE", "1") == "0":
         reason[name] = "RRC_NATIVE=0"
         return None
     if name not in _loaded:
-        _loaded[name] = _build(name)
+        _loaded[name] = _build(name, source)
     return _loaded[name]
 
 
-def _build(name: str) -> ctypes.CDLL | None:
-    source = Path(__file__).with_name(f"{name}.c")
+def _build(name: str, source: Path) -> ctypes.CDLL | None:
     cc, lib = _compiler(), _mujoco_library()
     include = Path(mujoco.__file__).parent / "include"
     if cc is None:
