@@ -92,9 +92,6 @@ def test_entity_paths(runs):
     expected = {s.entity for s in writer.recorded(info)}
     bodies = [m.body(b).name for b in range(1, m.nbody)]
     expected |= {f"world/robot/{name}" for name in bodies}
-    for b, name in zip(range(1, m.nbody), bodies):
-        visual = (m.geom_bodyid == b) & (m.geom_group != 4)  # collision geoms are drawn only in contact
-        expected |= {f"world/robot/{name}/{m.geom(int(g)).name}" for g in np.flatnonzero(visual)}
     expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
                  "world/tool_path", "world/twist", "world/manipulability/ellipsoid", "world/manipulability/rotational_ellipsoid",
                  "world/manipulability/weakest_linear", "world/manipulability/weakest_angular", "world/singularity/joint_axes",
@@ -104,14 +101,17 @@ def test_entity_paths(runs):
     assert {s.entity for s in recording.SERIES if s.entity.startswith("joints/")} == {
         "joints/position", "joints/position_limits", "joints/velocity", "joints/velocity_limits", "joints/speed_ratio",
         "joints/speed_ratio_limit", "joints/position_normalised", "joints/position_normalised_limits"}
-    # Every geom of the model, as its primitive type: the arm has 20, 18 cylinders and 2 capsules.
-    kinds = {}
-    for ep, parts in ch.items():
-        if ep.startswith("world/robot/") and ep.count("/") == 3:
-            cols = {n.split(":")[0] for _, rb in parts for n in rb.schema.names if ":" in n}
-            kinds[ep] = cols - {"Transform3D"}
-    assert len(kinds) == int(np.count_nonzero((m.geom_bodyid != 0) & (m.geom_group != 4)))  # the floor is world/floor
-    assert sum(v == {"Cylinders3D"} for v in kinds.values()) == 18 and sum(v == {"Capsules3D"} for v in kinds.values()) == 2
+    # Every visual geom of the model, as an instance of its primitive type on its body's entity
+    # (no entity per geom): the arm has 20, 18 cylinders and 2 capsules.
+    assert not [ep for ep in ch if ep.startswith("world/robot/") and ep.count("/") == 3]
+    count = {"Cylinders3D": 0, "Capsules3D": 0}
+    for name in bodies:
+        for static, rb in ch[f"world/robot/{name}"]:
+            for kind in count:
+                if static and f"{kind}:lengths" in rb.schema.names:
+                    count[kind] += len(rb.column(f"{kind}:lengths").to_pylist()[0])
+    assert count == {"Cylinders3D": 18, "Capsules3D": 2}
+    assert 18 + 2 == int(np.count_nonzero((m.geom_bodyid != 0) & (m.geom_group != 4)))  # the floor is world/floor
 
 
 def test_series_lengths_equal_step_count(runs):
@@ -127,6 +127,9 @@ def test_series_lengths_equal_step_count(runs):
             assert all(len(v) == len(s.names) for v in vals), s.entity
             if s.constant:  # limit lines are constant: drawn from the first to the last step
                 assert np.array_equal(steps, [0, n - 1]), s.entity
+                continue
+            if s.world:  # with the 3D view, at its steps
+                assert np.array_equal(steps, recording.world_steps(n, info.control_rate_hz)), s.entity
                 continue
             # A series that stays equal (bit for bit) over most of the run is recorded at the ends
             # of its stretches of equal rows only; any other at every step.
@@ -163,10 +166,13 @@ def test_recorded_numbers_equal_buffers(runs):
     assert lim == [info.joint_lower + info.joint_upper] * 2
     _, lim = _temporal(ch, "joints/velocity_limits", "Scalars:scalars")
     assert lim == [info.velocity_limit + [-v for v in info.velocity_limit]] * 2
-    # Translational singular values against numpy's SVD of J[:3] (an independent reference).
-    sv_ref = np.linalg.svd(buf.J[:n, :3, :], compute_uv=False)
-    sv = every_step(*_temporal(ch, "manipulability/translational_sigma", "Scalars:scalars"), n)
-    np.testing.assert_allclose(sv, sv_ref, rtol=0, atol=1e-12)
+    # Translational singular values (at the 3D view's steps) against numpy's SVD of J[:3] (an
+    # independent reference).
+    idx = recording.world_steps(n, info.control_rate_hz)
+    sv_ref = np.linalg.svd(buf.J[idx, :3, :], compute_uv=False)
+    steps, sv = _temporal(ch, "manipulability/translational_sigma", "Scalars:scalars")
+    assert np.array_equal(steps, idx)
+    np.testing.assert_allclose(np.asarray(sv), sv_ref, rtol=0, atol=1e-12)
     # Active limits against a per-step loop over the definition.
     act = every_step(*_temporal(ch, "solver/active_limits", "Scalars:scalars"), n)
     ref = []
@@ -241,6 +247,37 @@ def test_recorded_3d_matches_run(runs):
         mujoco.mj_kinematics(m, d)
         ref_axis.append(d.xaxis[[3, 5]].copy())
     np.testing.assert_allclose(ax[:, :2], 2 * recording.JOINT_AXIS_LENGTH * np.asarray(ref_axis), atol=1e-6)
+    # Every visual geom, an instance on its body's entity, placed by the body's recorded pose:
+    # at MuJoCo's own geom pose (the last 3D step; d holds its kinematics from the loop above).
+    def mat(xyzw) -> np.ndarray:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.asarray(xyzw, float)[[3, 0, 1, 2]])
+        return R.reshape(3, 3)
+
+    checked = 0
+    for b in range(1, m.nbody):
+        ep = f"world/robot/{m.body(b).name}"
+        static = {n: rb.column(n).to_pylist()[0] for st, rb in ch[ep] if st for n in rb.schema.names}
+        if "Transform3D:translation" in static:  # a body that never moves
+            t, q = np.ravel(static["Transform3D:translation"]), np.ravel(static["Transform3D:quaternion"])
+        else:
+            t, q = np.ravel(_temporal(ch, ep, "Transform3D:translation")[1][-1]), np.ravel(_temporal(ch, ep, "Transform3D:quaternion")[1][-1])
+        Rb = mat(q)
+        geoms = [int(g) for g in np.flatnonzero((m.geom_bodyid == b) & (m.geom_group != 4))]
+        for kind, mj, origin in (("Cylinders3D", mujoco.mjtGeom.mjGEOM_CYLINDER, "centers"),
+                                 ("Capsules3D", mujoco.mjtGeom.mjGEOM_CAPSULE, "translations")):
+            gs = [g for g in geoms if m.geom_type[g] == mj]
+            if not gs:
+                continue
+            for g, o, qi, length in zip(gs, static[f"{kind}:{origin}"], static[f"{kind}:quaternions"], static[f"{kind}:lengths"],
+                                        strict=True):
+                axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
+                ref = d.geom_xpos[g] - (m.geom_size[g][1] * axis if kind == "Capsules3D" else 0.0)  # a capsule starts at one end
+                np.testing.assert_allclose(t + Rb @ np.asarray(o, float), ref, atol=1e-6)
+                np.testing.assert_allclose(Rb @ mat(qi)[:, 2], axis, atol=1e-6)
+                assert abs(length - 2 * m.geom_size[g][1]) < 1e-6
+                checked += 1
+    assert checked == 20
     # The error segment: tool to target.
     _, seg = _temporal(ch, "world/tracking/error", "LineStrips3D:strips")
     seg = np.asarray(seg, float).reshape(n, 2, 3)

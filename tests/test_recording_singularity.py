@@ -117,13 +117,15 @@ def test_new_entities_and_series_names_and_lengths(files):
             assert list(steps) == [0, n - 1] and eps == [[info.params["epsilon"]]] * 2
         else:
             assert not any(not st for st, _ in ch.get("manipulability/sigma_threshold", []))
-        # The robot is drawn solid.
+        # The robot is drawn solid: every primitive on every body's entity.
         m = sim.Arm().model
+        kinds = 0
         for b in range(1, m.nbody):
-            for g in np.flatnonzero((m.geom_bodyid == b) & (m.geom_group != 4)):  # collision geoms: only in contact
-                ep = f"world/robot/{m.body(b).name}/{m.geom(int(g)).name}"
-                kind = next(c.split(":")[0] for _, rb in ch[ep] for c in rb.schema.names if c.endswith(":lengths"))
+            ep = f"world/robot/{m.body(b).name}"
+            for kind in {c.split(":")[0] for _, rb in ch[ep] for c in rb.schema.names if c.endswith(":lengths")}:
                 assert _one(_static(ch, ep, f"{kind}:fill_mode")) == 3, ep  # FillMode.Solid
+                kinds += 1
+        assert kinds == m.nbody - 1 + 2  # cylinders on every body, capsules on the upper arm and forearm
 
 
 def test_branch_events_match_the_branch_of_the_recorded_joint_angles(files):

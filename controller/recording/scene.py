@@ -68,15 +68,60 @@ def glyph_logs() -> list[tuple[str, tuple[Any, ...]]]:
 
 
 def robot_logs(base: str, rgba: Any = None) -> list[tuple[str, tuple[Any, ...]]]:
-    """Every geom of the model under `base`/<body>/<geom> (rgba: one colour for all, a ghost)."""
+    """Every geom of the model on its body's entity `base`/<body>, as instances (each at its
+    pose in the body) of one primitive per kind, so a body is one static chunk (Rerun's cost is
+    mostly per chunk); a mesh, which has no instance poses, under `base`/<body>/<geom> (rgba:
+    one colour for all, a ghost)."""
     m = model()
     out: list[tuple[str, tuple[Any, ...]]] = []
     for b in range(1, m.nbody):
-        for g in np.flatnonzero((m.geom_bodyid == b) & (m.geom_group != COLLISION_GROUP)):  # collision geoms: in contact only
-            item = geom_archetypes(m, int(g), rgba)
-            if item is not None:
-                out.append((f"{base}/{m.body(b).name}/{m.geom(int(g)).name or f'geom_{g}'}", item))
+        body = f"{base}/{m.body(b).name}"
+        geoms = [int(g) for g in np.flatnonzero((m.geom_bodyid == b) & (m.geom_group != COLLISION_GROUP))]  # collision geoms: in contact only
+        prims = body_primitives(m, [g for g in geoms if int(m.geom_type[g]) != mujoco.mjtGeom.mjGEOM_MESH], rgba)
+        if prims:
+            out.append((body, prims))
+        for g in geoms:
+            if int(m.geom_type[g]) == mujoco.mjtGeom.mjGEOM_MESH and (item := geom_archetypes(m, g, rgba)) is not None:
+                out.append((f"{body}/{m.geom(g).name or f'geom_{g}'}", item))
     return out
+
+
+def body_primitives(m: Any, geoms: list[int], rgba: Any = None) -> tuple[Any, ...]:
+    """Geoms of one body (no meshes) as one Rerun primitive per kind (cylinders, capsules,
+    ellipsoids, boxes), drawn solid, each geom an instance at its pose in the body; the
+    invisible and unsupported ones left out."""
+    import rerun as rr
+
+    G = mujoco.mjtGeom
+    parts: dict[str, dict[str, list[Any]]] = {}
+    for g in geoms:
+        kind = int(m.geom_type[g])
+        size = m.geom_size[g]
+        color = _rgba(m, g) if rgba is None or _rgba(m, g)[3] == 0 else np.asarray(rgba, np.uint8)
+        if color[3] == 0:
+            continue
+        pos, quat = np.asarray(m.geom_pos[g], float), m.geom_quat[g][[1, 2, 3, 0]]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, m.geom_quat[g])
+        z = R.reshape(3, 3)[:, 2]  # the geom's z axis in its body
+        if kind == G.mjGEOM_CAPSULE:  # Rerun's capsule starts at its origin and runs along +z
+            row, name = {"lengths": 2 * size[1], "radii": size[0], "translations": pos - size[1] * z}, "capsules"
+        elif kind == G.mjGEOM_CYLINDER:
+            row, name = {"lengths": 2 * size[1], "radii": size[0], "centers": pos}, "cylinders"
+        elif kind in (G.mjGEOM_SPHERE, G.mjGEOM_ELLIPSOID):
+            row, name = {"half_sizes": [size[0]] * 3 if kind == G.mjGEOM_SPHERE else size, "centers": pos}, "ellipsoids"
+        elif kind == G.mjGEOM_BOX:
+            row, name = {"half_sizes": size, "centers": pos}, "boxes"
+        elif kind == G.mjGEOM_PLANE:  # a thin plate just under the plane
+            row, name = {"half_sizes": [size[0] or 1.0, size[1] or 1.0, 0.001], "centers": pos - 0.001 * z}, "boxes"
+        else:
+            continue
+        p = parts.setdefault(name, {})
+        for key, value in {**row, "quaternions": quat, "colors": color}.items():
+            p.setdefault(key, []).append(value)
+    cls = {"capsules": rr.Capsules3D, "cylinders": rr.Cylinders3D, "ellipsoids": rr.Ellipsoids3D, "boxes": rr.Boxes3D}
+    return tuple(cls[name](**{k: (packed(v) if k == "colors" else v) for k, v in p.items()}, fill_mode="solid")
+                 for name, p in parts.items())
 
 
 @lru_cache(maxsize=1)
@@ -220,24 +265,26 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
 
     pre = prefixes or [""]
 
-    def ts(name: str, *entities: str, legend: bool = True, linked: bool = False) -> Any:
+    def ts(name: str, *entities: str, legend: bool = True, first: bool = False) -> Any:
         visible = used is None or entities[0] in used
-        # Only the first tab's plots share the time axis (a property chunk per view, ~75 us of
-        # writing each: the other tabs' plots each show the whole run and zoom on their own).
+        # Each view property is a blueprint chunk, some 60 us of writing each: only the first
+        # tab's plots share the time axis and have their legends top left; elsewhere a legend
+        # is Rerun's default (bottom right), or off for a plot of six or more series.
+        shown = legend and len(pre) <= 4
         view = rrb.TimeSeriesView(name=name, contents=[f"/{p}{e}" for p in pre for e in entities], visible=visible,
-                                  plot_legend=rrb.PlotLegend(visible=legend and len(pre) <= 4, corner="LeftTop"),
-                                  axis_x=rrb.TimeAxis(link="LinkToGlobal") if linked else None)
+                                  plot_legend=rrb.PlotLegend(visible=shown, corner="LeftTop") if first or not shown else None,
+                                  axis_x=rrb.TimeAxis(link="LinkToGlobal") if first else None)
         if views is not None:
             views.setdefault(entities[0], []).append(view.blueprint_path())
         return view
 
     events = rrb.TextLogView(name="Events", contents=[f"/{p}events" for p in pre])
     first = rrb.Vertical(
-        ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold", linked=True),
-        ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa", linked=True),
-        ts("Damping lambda applied [m]", "solver/damping", linked=True),
-        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", "joints/speed_ratio_limit", linked=True),
-        ts("Position error [mm]", "tracking/position_error", linked=True),
+        ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold", first=True),
+        ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa", first=True),
+        ts("Damping lambda applied [m]", "solver/damping", first=True),
+        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", "joints/speed_ratio_limit", first=True),
+        ts("Position error [mm]", "tracking/position_error", first=True),
         events, name=FIRST_TAB)
     tabs = rrb.Tabs(
         first,
@@ -248,11 +295,11 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
         rrb.Vertical(ts("Joint positions (-1 lower limit, +1 upper)", "joints/position_normalised",
                         "joints/position_normalised_limits", legend=False),
                      ts("Joint velocities", "joints/velocity", "joints/velocity_limits", legend=False), name="Joints"),
-        rrb.Vertical(ts("Position error [mm]", "tracking/position_error"),
-                     ts("Orientation error [mrad]", "tracking/orientation_error"),
-                     ts("Distance to the path [mm]", "tracking/path_deviation"),
-                     ts("Orientation off the path [mrad]", "tracking/path_rot_deviation"),
-                     ts("Path parameter s [s]", "timing/s"), ts("Path rate s_dot [-]", "timing/s_dot"),
+        rrb.Vertical(ts("Tracking error: position [mm], orientation [mrad]", "tracking/position_error",
+                        "tracking/orientation_error"),
+                     ts("Off the path: distance [mm], orientation [mrad]", "tracking/path_deviation",
+                        "tracking/path_rot_deviation"),
+                     ts("Path parameter s [s] and its rate s_dot [-]", "timing/s", "timing/s_dot"),
                      ts("Clearance [mm]", "collision/clearance"), name="Tracking"),
         rrb.Vertical(ts("Damping", "solver/damping", "solver/damping_dir", legend=False), ts("Alpha", "solver/alpha"),
                      ts("Status", "solver/status"), ts("Iterations", "solver/iterations"), ts("ok", "solver/ok"),

@@ -65,7 +65,9 @@ class Series:
     recorded value is the buffer's times `scale` (mm for m). step_lines: drawn as steps
     (counts, codes). constant: recorded at the first and last step only (limit and threshold
     lines). spiky: drawn with MinMax aggregation, so a zoomed-out plot keeps its peaks.
-    applies: recorded only for runs where it returns True (a solver's own threshold)."""
+    applies: recorded only for runs where it returns True (a solver's own threshold). world:
+    recorded with the 3D view, at its steps (`derived.world_steps`), from the SVDs made there
+    (`writer.world_batch`; `values` unused)."""
 
     entity: str
     names: list[str]
@@ -76,6 +78,7 @@ class Series:
     constant: bool = False
     spiky: bool = False
     applies: Callable[[RunInfo], bool] | None = None
+    world: bool = False
 
 
 def _col(field: str, idx: int | None = None, scale: float = 1.0) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
@@ -165,7 +168,7 @@ SERIES: list[Series] = [
            applies=_has("w0")),
     Series("manipulability/log10_condition", ["log10 condition number [-]"], [(214, 39, 40)], log10_condition, spiky=True),
     Series("manipulability/translational_sigma", [f"sigma_{i + 1} of J[:3] [m/rad]" for i in range(3)],
-           [(8, 81, 156), (66, 146, 198), (214, 39, 40)], _extra("sv"), spiky=True),
+           [(8, 81, 156), (66, 146, 198), (214, 39, 40)], _extra("sv"), spiky=True, world=True),
     Series("singularity/factor_ratio", [f"{k} |factor| / threshold [-]" for k in KINDS], [KIND_COLORS[k] for k in KINDS],
            _extra("ratio"), spiky=True),
     Series("singularity/factor_threshold", ["threshold [-]"], [THRESHOLD_COLOR], _const(1.0), constant=True),

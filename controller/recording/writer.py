@@ -35,7 +35,6 @@ from . import live as live_rows
 from .derived import (
     Poses,
     active_limits,
-    block_sigma,
     block_svd,
     body_poses,
     branches,
@@ -233,8 +232,8 @@ def _rename(tmp: Path, path: Path) -> None:
 def extras(info: RunInfo, buf: RunBuffers) -> dict[str, Array]:
     """The series values that are not buffer columns, computed once per run."""
     n = buf.n
-    return {"active": active_limits(buf, info), "sv": block_sigma(buf.J[:n, :3, :]),
-            "ratio": factor_ratio(buf.factors[:n]), "branch": branches(buf.q[:n], buf.factors[:n])}
+    return {"active": active_limits(buf, info), "ratio": factor_ratio(buf.factors[:n]),
+            "branch": branches(buf.q[:n], buf.factors[:n])}
 
 
 def recorded(info: RunInfo, series: list[Series] = SERIES) -> list[Series]:
@@ -256,6 +255,8 @@ def series_batches(info: RunInfo, buf: RunBuffers, extra: dict[str, Array], pref
     const = arrow.Batch(arrow.time_index(ends, rate), len(ends))
     thinned: dict[bytes, arrow.Batch] = {}
     for s in recorded(info, SERIES if series is None else series):
+        if s.world:  # with the 3D view (world_batch)
+            continue
         values = s.values(buf, info, extra)
         if s.constant:
             const.add(prefix + s.entity, "Scalars", "scalars", values[ends])
@@ -296,8 +297,9 @@ def robot_poses(b: arrow.Batch, static: arrow.Batch | None, poses: Poses, base: 
 
 def world_batch(buf: RunBuffers, rate_hz: float, static: arrow.Batch | None = None) -> list[arrow.Batch]:
     """The run's 3D data at the `world_steps`, as one record batch of every entity's columns
-    (the static geometry and glyph styles are in `scene`). The body poses and joint axes are
-    computed here from the recorded joint angles (`body_poses`)."""
+    (the static geometry and glyph styles are in `scene`), with the series recorded at those
+    steps (`Series.world`: J[:3]'s singular values, the ellipsoid's axes). The body poses and
+    joint axes are computed here from the recorded joint angles (`body_poses`)."""
     n = buf.n
     if not n:
         return []
@@ -311,6 +313,7 @@ def world_batch(buf: RunBuffers, rate_hz: float, static: arrow.Batch | None = No
     J = buf.J[idx]
     sv2, U2 = block_svd(np.concatenate([J[:, :3, :], J[:, 3:, :]]))
     quats = quat_xyzw(U2)
+    b.add("manipulability/translational_sigma", "Scalars", "scalars", sv2[:m])  # J[:3]'s, as the ellipsoid's axes
     for entity, rows, scale in (("world/manipulability/ellipsoid", slice(0, m), ELLIPSOID_SCALE),
                                 ("world/manipulability/rotational_ellipsoid", slice(m, 2 * m), ROT_ELLIPSOID_SCALE)):
         b.add(entity, "Ellipsoids3D", "centers", p)
