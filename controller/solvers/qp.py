@@ -213,6 +213,7 @@ class QP:
                 inside = False  # alpha x meets a bound up to rounding: clipped below
             else:
                 inside = self._least_squares(Jw, vw, r, l, u)
+                r.alpha = max(alpha, 0.0)  # the direction's alpha (position first wrote stage 2's beta)
                 if r.ok:
                     r.status = Status.DAMPED
         else:
