@@ -111,7 +111,9 @@ class Call:
 class ScriptedBackend:
     """Stands in for QP.backend: passes each solve to the real backend `real` and records it,
     except those `fail(call_index, call)` selects, which it answers as a failed backend would:
-    None ("none"), an exception ("raise") or NaNs ("nan"), reporting `FAILED_ITERATIONS`."""
+    None ("none"), an exception ("raise") or NaNs ("nan"), reporting `FAILED_ITERATIONS`; or
+    "after": the real backend solves it (its persistent state moves on as after a real failure)
+    and None is returned."""
 
     FAILED_ITERATIONS = 7
 
@@ -130,6 +132,8 @@ class ScriptedBackend:
         self.calls.append(call)
         if self.fail(len(self.calls) - 1, call):
             call.failed = True
+            if self.how == "after":
+                self.real.solve(i, P, g, l, u, G, h, keep, p1)
             self.iterations = self.FAILED_ITERATIONS
             if self.how == "raise":
                 raise RuntimeError("backend exploded")

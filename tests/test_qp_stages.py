@@ -68,23 +68,24 @@ def damped(J: np.ndarray, v: np.ndarray, lam: float = LAM) -> np.ndarray:
 
 
 def stage1(J: np.ndarray, v: np.ndarray, l: np.ndarray, u: np.ndarray, hint: np.ndarray | None = None,
-           G: np.ndarray | None = None, h: np.ndarray | None = None) -> np.ndarray:
+           G: np.ndarray | None = None, h: np.ndarray | None = None, lam: float = LAM) -> np.ndarray:
     """min |J_p x - v_p|^2 + lambda^2 |x|^2 in the limits."""
-    return qp_reference(*least_squares_qp(J[:3], v[:3], LAM), l, u, G, h, hint=hint)
+    return qp_reference(*least_squares_qp(J[:3], v[:3], lam), l, u, G, h, hint=hint)
 
 
 def position_first(J: np.ndarray, v: np.ndarray, l: np.ndarray, u: np.ndarray, hint: np.ndarray | None = None,
-                   G: np.ndarray | None = None, h: np.ndarray | None = None) -> tuple[np.ndarray, float, bool]:
+                   G: np.ndarray | None = None, h: np.ndarray | None = None,
+                   lam: float = LAM) -> tuple[np.ndarray, float, bool]:
     """The position-first answer without an acceleration window (qp.py's docstring): (qdot, beta,
     whether x0 broke a limit)."""
-    x1 = stage1(J, v, l, u, hint, G, h)
+    x1 = stage1(J, v, l, u, hint, G, h, lam)
     p1 = J[:3] @ x1
     x0 = np.linalg.solve(J, np.r_[p1, 0.0, 0.0, 0.0])
     dx = np.linalg.solve(J, np.r_[0.0, 0.0, 0.0, v[3:]])
     Gm, hm = (G, h) if G is not None and h is not None else (np.zeros((0, 6)), np.zeros(0))
     held = not (np.all(x0 >= l) and np.all(x0 <= u) and np.all(Gm @ x0 <= hm))
     if held:  # the least rotation J_r x (damped) with J_p x = p1, in the limits
-        x0 = qp_reference(J[3:].T @ J[3:] + LAM**2 * np.eye(6), np.zeros(6), l, u, G, h, J[:3], p1)
+        x0 = qp_reference(J[3:].T @ J[3:] + lam**2 * np.eye(6), np.zeros(6), l, u, G, h, J[:3], p1)
     beta = line_step(x0, dx, l, u, G, h)
     return x0 + beta * dx, beta, held
 
@@ -229,10 +230,12 @@ def _window_case(rng: np.random.Generator, a_max: float = 100.0) -> tuple[QP, np
 
 def test_soft_keep_when_the_least_squares_stage_two_fails():
     """Stage 2's QP with the equality fails: the same with the position rows as a penalty of
-    weight SOFT_KEEP^2 = 1e4, in the box alone (a success: ok, status OK)."""
+    weight SOFT_KEEP^2 = 1e4, in the box alone (a success: ok, status OK). The failed solve
+    is run by OSQP first, so its object holds the equality as after a real failure: the soft
+    problem must not be solved on it."""
     rng = np.random.default_rng(5)
     s, J, v, l, u = _window_case(rng)
-    spy = spied(s, fail=lambda i, c: c.keep)
+    spy = spied(s, fail=lambda i, c: c.keep and bool(np.any(c.g)), how="after")
     r = s.solve(J, v, Q0)
     assert kinds(spy)[-2:] == ["keep", "full"] and spy.calls[-2].failed
     x1 = stage1(J, v, l, u, spy.calls[0].x)
@@ -342,25 +345,66 @@ def test_an_exactly_singular_jacobian_is_always_the_weighted_problem():
 
 
 @pytest.mark.parametrize("priority", ["position", "weighted"])
-def test_weights_scale_the_rows_of_j_and_v(priority):
-    """weights and char_length: the problem is solved on J_w = W J, v_w = W v."""
+@pytest.mark.parametrize("weights", [(1.5, 2.0, 0.5, 0.7, 1.3, 0.9, 0.3), (2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 1.0)],
+                         ids=["unequal", "uniform"])
+def test_weights_scale_the_rows_of_j_and_v(priority, weights):
+    """weights and char_length: the problem is solved on J_w = W J, v_w = W v (W = 2 I too:
+    lambda then weighs half as much; lambda = 0.2 here, so that it matters)."""
     rng = np.random.default_rng(10)
-    vmax = np.full(6, 0.4)
-    w, L = np.array([1.0, 2.0, 0.5, 0.7, 1.3, 0.9]), 0.3
+    vmax, lam = np.full(6, 0.4), 0.2
+    w, L = np.array(weights[:6]), weights[6]
     W = w * np.r_[1.0, 1.0, 1.0, L, L, L]
-    s = make(vmax, weights=tuple(w), char_length=L, priority=priority)
+    s = make(vmax, weights=tuple(w), char_length=L, priority=priority, damping=lam)
     J = jacobians(rng, 1)[0]
     v = rng.normal(size=6)
     r = s.solve(J, v, Q0)
     Jw, vw = W[:, None] * J, W * v
     if priority == "weighted":
-        ref = qp_reference(*least_squares_qp(Jw, vw, LAM), -vmax, vmax, hint=r.qdot)
-        plain = qp_reference(*least_squares_qp(J, v, LAM), -vmax, vmax)
+        ref = qp_reference(*least_squares_qp(Jw, vw, lam), -vmax, vmax, hint=r.qdot)
+        plain = qp_reference(*least_squares_qp(J, v, lam), -vmax, vmax)
     else:
-        ref, plain = position_first(Jw, vw, -vmax, vmax)[0], position_first(J, v, -vmax, vmax)[0]
+        ref = position_first(Jw, vw, -vmax, vmax, lam=lam)[0]
+        plain = position_first(J, v, -vmax, vmax, lam=lam)[0]
     np.testing.assert_allclose(r.qdot, ref, rtol=0, atol=TOL)
     assert np.abs(ref - plain).max() > 100 * TOL  # the weights matter here
     np.testing.assert_array_equal(J, jacobians(np.random.default_rng(10), 1)[0])  # J itself left alone
+
+
+def test_the_least_squares_stage_two_in_closed_form_when_it_fits_the_window():
+    """J = I, rotation on joint 3 from 0.9 toward 1 rad/s in a window [0.8, 1] (a_max dt =
+    0.09995): stage 1 and x0 meet the window (QPs), the line stops at beta < 1, and stage 2's
+    equality-constrained minimiser [p1; v_r / (1 + lambda^2)] = 0.9999 fits: no third QP."""
+    da = 0.09995
+    s = make(math.pi, accel_limit=da / DT)
+    spy = spied(s)
+    v = np.array([0.1, -0.05, 0.02, 1.0, 0.0, 0.0])
+    s.qdot_prev[:] = [0.1, -0.05, 0.02, 0.9, 0.0, 0.0]
+    r = s.solve(np.eye(6), v, Q0)
+    assert kinds(spy) == ["stage1", "held"]
+    ref = np.r_[v[:3], v[3:]] / (1.0 + LAM**2)
+    np.testing.assert_allclose(r.qdot, ref, rtol=0, atol=TOL)
+    assert r.qdot[3] < 0.9 + da and r.ok and r.status == Status.OK
+
+
+def test_a_closed_form_exactly_on_a_bound_or_a_row_needs_no_qp():
+    """A closed-form answer that lies exactly on a speed limit (either end) or on a limit row
+    holds the limits: no QP. The bounds are set from the unlimited answer's own bits. Position
+    first with J = I (x1 = x0 and the command's position part are the same numbers), and the
+    weighted problem's damped solution."""
+    v = np.array([-0.3, 0.2, 0.1, 0.05, 0.02, -0.01])
+    for priority in ("position", "weighted"):
+        free = make(3.0, priority=priority).solve(np.eye(6), v, Q0).qdot.copy()
+        vmax = np.full(6, 3.0)
+        vmax[0], vmax[1] = -free[0], free[1]  # l_0 = x_0 < 0, u_1 = x_1 > 0
+        on_row = make(3.0, priority=priority)
+        on_row.add_limit(Plane(np.eye(6)[2], free[2:3]))  # qdot_2 <= x_2
+        off_row = make(3.0, priority=priority)
+        off_row.add_limit(Plane(np.eye(6)[2], free[2:3] + 0.1))
+        for s in (make(vmax, priority=priority), on_row, off_row):
+            spy = spied(s)
+            r = s.solve(np.eye(6), v, Q0)
+            assert spy.calls == [] and r.iterations == 0, priority
+            np.testing.assert_array_equal(r.qdot, free)
 
 
 # ------------------------------------------------------------------------------------ weighted
@@ -416,6 +460,30 @@ class Plane:
             G[:], h[:], self.active = 0.0, np.inf, 0
 
 
+class ToolRows:
+    """Rows m_i . (J qdot) <= c_i on the tool's twist, G = m J (a RowLimit that reads J, as the
+    collision limit's rows do)."""
+
+    def __init__(self, m: np.ndarray, c: np.ndarray) -> None:
+        self.m, self.c, self.rows, self.active = np.atleast_2d(m), np.atleast_1d(c), len(np.atleast_1d(c)), 0
+
+    def constraint(self, q: np.ndarray, J: np.ndarray, G: np.ndarray, h: np.ndarray) -> None:
+        np.dot(self.m, J, out=G)
+        h[:], self.active = self.c, self.rows
+
+
+class StepRows:
+    """Rows n_i . (q + dt qdot) <= b_i on the joint positions one step ahead: G = dt n,
+    h = b - n q (a RowLimit that reads q)."""
+
+    def __init__(self, n: np.ndarray, b: np.ndarray) -> None:
+        self.n, self.b, self.rows, self.active = np.atleast_2d(n), np.atleast_1d(b), len(np.atleast_1d(b)), 0
+
+    def constraint(self, q: np.ndarray, J: np.ndarray, G: np.ndarray, h: np.ndarray) -> None:
+        G[:] = DT * self.n
+        h[:], self.active = self.b - self.n @ q, self.rows
+
+
 def _unit(rng: np.random.Generator) -> np.ndarray:
     n = rng.normal(size=6)
     return n / np.linalg.norm(n)
@@ -423,33 +491,40 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
 
 @pytest.mark.parametrize("priority", ["position", "weighted"])
 def test_limit_rows_from_several_limits_all_hold(priority):
-    """Two limits (one row, then two rows) that cut the unlimited answer: every row holds and
-    the answer is the references' with those rows; an inactive limit changes nothing."""
+    """Three limits (an inactive one, one row on the tool's twist, two rows on the next joint
+    positions) that cut the unlimited answer: every row holds and the answer is the references'
+    with those rows; inactive limits change nothing."""
     rng = np.random.default_rng(12)
     vmax = np.full(6, 0.6)
     J = jacobians(rng, 1)[0]
     v = 0.3 * rng.normal(size=6)
-    free = make(vmax, priority=priority).solve(J, v, Q0).qdot.copy()
+    q = rng.uniform(-0.5, 0.5, 6)  # the box is still the speed limits
+    free = make(vmax, priority=priority).solve(J, v, q).qdot.copy()
     n = np.array([_unit(rng) for _ in range(3)])
     c = n @ free - np.array([0.05, 0.02, 0.03])  # each row cuts the unlimited answer
+    tool = ToolRows(n[0] @ np.linalg.inv(J), c[:1])
+    step = StepRows(n[1:] / DT, c[1:] + (n[1:] / DT) @ q)
     s = make(vmax, priority=priority)
     s.add_limit(Plane(np.zeros(6), np.array([np.inf]), active=False))
-    s.add_limit(Plane(n[0], c[:1]))
-    s.add_limit(Plane(n[1:], c[1:]))
+    s.add_limit(tool)
+    s.add_limit(step)
     spy = spied(s)
-    r = s.solve(J, v, Q0)
+    r = s.solve(J, v, q)
+    G = np.vstack([tool.m @ J, DT * step.n])
+    h = np.r_[tool.c, step.b - step.n @ q]
     assert all(call.rows == 4 for call in spy.calls) and spy.calls
-    assert np.all(n @ r.qdot <= c + 1e-7) and inside(r.qdot, -vmax, vmax) and r.ok
+    assert np.all(G @ r.qdot <= h + 1e-7) and inside(r.qdot, -vmax, vmax) and r.ok
+    assert np.all(G @ free > h + 0.01)  # every row was needed
     if priority == "weighted":
-        ref = qp_reference(*least_squares_qp(J, v, LAM), -vmax, vmax, n, c, hint=r.qdot)
+        ref = qp_reference(*least_squares_qp(J, v, LAM), -vmax, vmax, G, h, hint=r.qdot)
     else:
-        ref = position_first(J, v, -vmax, vmax, spy.calls[0].x, n, c)[0]
+        ref = position_first(J, v, -vmax, vmax, spy.calls[0].x, G, h)[0]
     np.testing.assert_allclose(r.qdot, ref, rtol=0, atol=TOL)
-    # The same limits, all inactive: the unlimited answer, bit for bit.
+    # The same rows, all inactive: the unlimited answer, bit for bit.
     off = make(vmax, priority=priority)
     for lim in (Plane(n[0], c[:1], False), Plane(n[1:], c[1:], False)):
         off.add_limit(lim)
-    np.testing.assert_array_equal(off.solve(J, v, Q0).qdot, free)
+    np.testing.assert_array_equal(off.solve(J, v, q).qdot, free)
 
 
 def test_a_row_limits_the_scaled_rotation():
@@ -590,6 +665,9 @@ def test_max_alpha_against_linprog():
     assert max_alpha(np.r_[1.0, np.zeros(5)], np.r_[-1.0, 0.1, np.full(4, -1.0)], np.ones(6)) == -1.0  # 0 x out of [l, u]
     assert max_alpha(np.r_[1.0, np.zeros(5)], np.r_[-1.0, -1.0, -1.0, -1.0, -1.0, -1.0], np.r_[1.0, -0.1, 1, 1, 1, 1]) == -1.0
     assert max_alpha(np.r_[2.0, -4.0, 0, 0, 0, 0], np.r_[0.5, -1.0, -1, -1, -1, -1], np.r_[1.0, 1.0, 1, 1, 1, 1]) == 0.25
+    # A zero component with 0 on the edge of its bounds holds for every alpha.
+    assert max_alpha(np.r_[1.0, np.zeros(5)], np.r_[-1.0, 0.0, np.full(4, -1.0)], np.ones(6)) == 1.0
+    assert max_alpha(np.r_[1.0, np.zeros(5)], np.full(6, -1.0), np.r_[1.0, 0.0, np.ones(4)]) == 1.0
 
 
 # ---------------------------------------------------------------------------------- parameters
@@ -604,4 +682,4 @@ def test_an_unknown_backend_names_the_installed_ones():
     text = str(exc.value)
     assert text.startswith("unknown QP backend 'gurobi-nope'")
     assert "valid: " + ", ".join(sorted(available_backends())) in text
-    assert "pip install 'qpsolvers[open_source_solvers]'" in text
+    assert text.endswith(". Install more with: pip install 'qpsolvers[open_source_solvers]'")
