@@ -63,6 +63,9 @@ def load(source: Path) -> ctypes.CDLL | None:
 def _build(name: str, source: Path) -> ctypes.CDLL | None:
     cc, lib = _compiler(), _mujoco_library()
     include = Path(mujoco.__file__).parent / "include"
+    if not source.is_file():
+        reason[name] = f"{source} not found"
+        return None
     if cc is None:
         reason[name] = "no C compiler (set CC)"
         return None

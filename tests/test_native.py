@@ -105,3 +105,10 @@ def test_a_failing_compiler_falls_back_to_python_and_says_why(tmp_path, monkeypa
     assert not dls.DampedSolve().native
 
 
+
+
+def test_a_missing_source_is_reported_not_raised(tmp_path, monkeypatch):
+    monkeypatch.setattr(native, "_loaded", {})
+    monkeypatch.setattr(native, "reason", {})
+    assert native.load(tmp_path / "gone.c") is None
+    assert native.reason["gone"] == f"{tmp_path / 'gone.c'} not found"
