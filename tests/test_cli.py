@@ -200,6 +200,7 @@ def test_a_closed_stdout_ends_output_quietly_and_files_are_still_written(tmp_pat
     assert p.stdout is not None and p.stderr is not None
     p.stdout.close()  # before the interpreter has even imported the package
     err = p.stderr.read().decode()
+    p.stderr.close()
     assert p.wait() == 0, err
     assert "Traceback" not in err and "BrokenPipe" not in err and "Exception ignored" not in err, err
     if args[0] == "run":
