@@ -92,15 +92,14 @@ def test_entity_paths(runs):
     expected = {s.entity for s in writer.recorded(info)}
     bodies = [m.body(b).name for b in range(1, m.nbody)]
     expected |= {f"world/robot/{name}" for name in bodies}
-    expected |= {"world", "world/floor/plate", "world/floor/grid", "world/tool", "world/target", "world/target_path",
+    expected |= {"world", "world/tool", "world/target", "world/target_path",
                  "world/tool_path", "world/twist", "world/manipulability/ellipsoid", "world/manipulability/rotational_ellipsoid",
                  "world/manipulability/weakest_linear", "world/manipulability/weakest_angular", "world/singularity/joint_axes",
                  "world/tracking/error", "world/legend", "__properties/run", "__properties/end"}
     missing = expected - set(ch)
     assert not missing, missing
     assert {s.entity for s in recording.SERIES if s.entity.startswith("joints/")} == {
-        "joints/position", "joints/position_limits", "joints/velocity", "joints/velocity_limits", "joints/speed_ratio",
-        "joints/speed_ratio_limit", "joints/position_normalised", "joints/position_normalised_limits"}
+        "joints/position", "joints/velocity", "joints/velocity_limits", "joints/speed_ratio", "joints/position_normalised"}
     # Every visual geom of the model, as an instance of its primitive type on its body's entity
     # (no entity per geom): the arm has 20, 18 cylinders and 2 capsules.
     assert not [ep for ep in ch if ep.startswith("world/robot/") and ep.count("/") == 3]
@@ -111,7 +110,9 @@ def test_entity_paths(runs):
                 if static and f"{kind}:lengths" in rb.schema.names:
                     count[kind] += len(rb.column(f"{kind}:lengths").to_pylist()[0])
     assert count == {"Cylinders3D": 18, "Capsules3D": 2}
-    assert 18 + 2 == int(np.count_nonzero((m.geom_bodyid != 0) & (m.geom_group != 4)))  # the floor is world/floor
+    assert 18 + 2 == int(np.count_nonzero((m.geom_bodyid != 0) & (m.geom_group != 4)))  # the floor is drawn on world
+    world = {n for st, rb in ch["world"] if st for n in rb.schema.names}
+    assert {"ViewCoordinates:xyz", "Boxes3D:half_sizes", "LineStrips3D:strips"} <= world
 
 
 def test_series_lengths_equal_step_count(runs):
@@ -124,7 +125,7 @@ def test_series_lengths_equal_step_count(runs):
         thinned = 0
         for s in writer.recorded(info):
             steps, vals = _temporal(ch, s.entity, "Scalars:scalars")
-            assert all(len(v) == len(s.names) for v in vals), s.entity
+            assert all(len(v) == len(s.columns) for v in vals), s.entity
             if s.constant:  # limit lines are constant: drawn from the first to the last step
                 assert np.array_equal(steps, [0, n - 1]), s.entity
                 continue
@@ -133,7 +134,7 @@ def test_series_lengths_equal_step_count(runs):
                 continue
             # A series that stays equal (bit for bit) over most of the run is recorded at the ends
             # of its stretches of equal rows only; any other at every step.
-            v = s.values(buf, info, extra)
+            v = s.recorded(buf, info, extra)
             same = [k > 0 and v[k].tobytes() == v[k - 1].tobytes() for k in range(n)]
             kept = [k for k in range(n) if k in (0, n - 1) or not (same[k] and (k + 1 < n and same[k + 1]))]
             expected = kept if len(kept) <= n // 2 else list(range(n))
@@ -162,8 +163,11 @@ def test_recorded_numbers_equal_buffers(runs):
             ref = getattr(buf, field)[:n]
             ref = ref if idx is None else ref[:, idx]
             assert np.array_equal(vals[:, j], ref.astype(np.float64) * scale), (s.entity, j)
-    _, lim = _temporal(ch, "joints/position_limits", "Scalars:scalars")
-    assert lim == [info.joint_lower + info.joint_upper] * 2
+    # Constant lines as the last columns of their series, at every step recorded.
+    for entity, lines in (("joints/position_normalised", [-1.0, 1.0]), ("joints/speed_ratio", [1.0]),
+                          ("singularity/factor_ratio", [1.0])):
+        _, rows = _temporal(ch, entity, "Scalars:scalars")
+        assert {tuple(r[-len(lines):]) for r in rows} == {tuple(lines)}, entity
     _, lim = _temporal(ch, "joints/velocity_limits", "Scalars:scalars")
     assert lim == [info.velocity_limit + [-v for v in info.velocity_limit]] * 2
     # Translational singular values (at the 3D view's steps) against numpy's SVD of J[:3] (an

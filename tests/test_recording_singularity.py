@@ -82,9 +82,11 @@ def test_new_entities_and_series_names_and_lengths(files):
             "manipulability/log10_condition": ["log10 condition number [-]"],
             "manipulability/sigma_min": ["sigma_6 [-]"],
             "singularity/branch": ["shoulder: left +1, right -1", "elbow: up +1, down -1", "wrist: flip +1, noflip -1"],
-            "singularity/factor_ratio": [f"{k} |factor| / threshold [-]" for k in ("elbow", "wrist", "shoulder")],
-            "joints/position_normalised": [f"{j} [-1 lower limit, +1 upper]" for j in recording.JOINT_LABELS],
-            "joints/speed_ratio": ["fastest joint |qdot_cmd| / its limit [-]"],
+            "singularity/factor_ratio": [f"{k} |factor| / threshold [-]" for k in ("elbow", "wrist", "shoulder")]
+            + ["threshold [-]"],
+            "joints/position_normalised": [f"{j} [-1 lower limit, +1 upper]" for j in recording.JOINT_LABELS]
+            + ["lower limit [-]", "upper limit [-]"],
+            "joints/speed_ratio": ["fastest joint |qdot_cmd| / its limit [-]", "speed limit [-]"],
             "tracking/position_error": ["position error [mm]"],
             "tracking/orientation_error": ["orientation error [mrad]"],
             "solver/damping": ["damping lambda [m]"],
@@ -93,6 +95,8 @@ def test_new_entities_and_series_names_and_lengths(files):
             assert _static(ch, entity, "SeriesLines:names") == names, entity
             steps, vals = _temporal(ch, entity, "Scalars:scalars")
             assert len(every_step(steps, vals, n)) == n and all(len(v) == len(names) for v in vals), entity
+        for s in writer.recorded(info):  # every series names its columns, in its first row
+            assert _static(ch, s.entity, "SeriesLines:names") == s.columns, s.entity
         # Spiky series are drawn with MinMax aggregation (policy 5), counts with steps.
         for s in recording.SERIES:
             if s.spiky:
@@ -106,10 +110,10 @@ def test_new_entities_and_series_names_and_lengths(files):
         np.testing.assert_allclose(np.ravel(lc), np.log10(sv[:, 0] / sv[:, -1]), rtol=1e-9)
         qn = every_step(*_temporal(ch, "joints/position_normalised", "Scalars:scalars"), n)
         lo, hi = np.array(info.joint_lower), np.array(info.joint_upper)
-        np.testing.assert_allclose(np.asarray(qn), (buf.q[:n] - lo) / (hi - lo) * 2 - 1, atol=1e-12)
-        assert np.all(np.abs(np.asarray(qn)) <= 1.0 + 1e-12)
+        np.testing.assert_allclose(qn[:, :6], (buf.q[:n] - lo) / (hi - lo) * 2 - 1, atol=1e-12)
+        assert np.all(np.abs(qn) <= 1.0 + 1e-12) and np.array_equal(qn[:, 6:], np.tile([-1.0, 1.0], (n, 1)))
         sr = every_step(*_temporal(ch, "joints/speed_ratio", "Scalars:scalars"), n)
-        np.testing.assert_allclose(np.ravel(sr), [max(abs(buf.qdot_cmd[k, j]) / info.velocity_limit[j] for j in range(6))
+        np.testing.assert_allclose(sr[:, 0], [max(abs(buf.qdot_cmd[k, j]) / info.velocity_limit[j] for j in range(6))
                                                   for k in range(n)], rtol=1e-12)
         # The solver's threshold: dls-sigma's epsilon as a constant line, none for dls.
         if solver == "dls-sigma":

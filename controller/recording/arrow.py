@@ -275,7 +275,8 @@ class Stream:
 
         from .schema import APPLICATION_ID
 
-        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or uuid.uuid4(), send_properties=True)
+        # No start-time property: a chunk less (the name is sent at the end, `name`).
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or uuid.uuid4(), send_properties=False)
         if path is not None:
             from rerun import bindings
 

@@ -30,10 +30,9 @@ RUN_COLORS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148
               (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
 
 # What a sweep file overlays (a sweep has many runs: the first tab's series and the branch).
-SWEEP_SERIES = ("tracking/position_error", "tracking/orientation_error", "joints/speed_ratio", "joints/speed_ratio_limit",
+SWEEP_SERIES = ("tracking/position_error", "tracking/orientation_error", "joints/speed_ratio",
                 "manipulability/sigma_min", "manipulability/sigma_threshold", "manipulability/yoshikawa",
-                "manipulability/yoshikawa_threshold", "solver/damping", "singularity/branch", "singularity/factor_ratio",
-                "singularity/factor_threshold")
+                "manipulability/yoshikawa_threshold", "solver/damping", "singularity/branch", "singularity/factor_ratio")
 # The buffer fields a sweep worker sends back for them (and for the ghost robot and events).
 PORTABLE_FIELDS = ("q", "qdot_cmd", "tool_p", "target_p", "pos_error", "rot_error", "sigma", "yoshikawa", "factors",
                    "damping", "alpha", "iterations")
@@ -55,10 +54,10 @@ def safe_label(text: str) -> str:
 
 
 def colors(s: Series, color: tuple[int, int, int]) -> list[tuple[int, int, int]]:
-    """A run's colours for the series of `s`: lighter for later ones, grey for constant lines."""
+    """A run's colours for the columns of `s`: lighter for later series, grey for constant lines."""
     if s.constant:
         return [LIMIT_COLOR if c == LIMIT_COLOR or "limit" in nm else THRESHOLD_COLOR for nm, c in zip(s.names, s.colors)]
-    return [lighter(color, min(0.15 * j, 0.75)) for j in range(len(s.names))]
+    return [lighter(color, min(0.15 * j, 0.75)) for j in range(len(s.names))] + [c for _, c, _ in s.lines]
 
 
 def portable(buf: RunBuffers) -> dict[str, Any]:
@@ -95,7 +94,7 @@ def write(path: str | Path, runs: Sequence[Run], kind: str, sources: Sequence[st
             color = RUN_COLORS[k % len(RUN_COLORS)]
             pre = f"runs/{r.label}/"
             for s in writer.recorded(r.info, chosen):
-                static.add_archetype(pre + s.entity, scene.style(s, [f"{nm} {r.label}" for nm in s.names], colors(s, color)))
+                static.add_archetype(pre + s.entity, scene.style(s, [f"{nm} {r.label}" for nm in s.columns], colors(s, color)))
             extra = writer.extras(r.info, r.buf)
             out.send_batches(*writer.series_batches(r.info, r.buf, extra, pre, chosen))
             out.send(scene.ghost_chunks(f"world/runs/{r.label}/robot", color))

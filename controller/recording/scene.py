@@ -127,12 +127,13 @@ def body_primitives(m: Any, geoms: list[int], rgba: Any = None) -> tuple[Any, ..
 @lru_cache(maxsize=1)
 def static_logs() -> tuple[tuple[str, tuple[Any, ...]], ...]:
     """Everything static that does not depend on the run, as (entity, archetypes), built once
-    per process: the view coordinates, floor, every geom of the model under its body, the
-    styles of the per-step glyphs and of every series, the legend."""
+    per process: the view coordinates and the floor (on `world`), every geom of the model on
+    its body, the styles of the per-step glyphs and of every series, the legend. (A style in the
+    first row of an entity's data instead of a static chunk of its own costs Rerun more: its
+    column is null in every other row.)"""
     import rerun as rr
 
-    out: list[tuple[str, tuple[Any, ...]]] = [("world", (rr.ViewCoordinates.RIGHT_HAND_Z_UP,))]
-    out += floor_logs("world/floor")
+    out: list[tuple[str, tuple[Any, ...]]] = [("world", (rr.ViewCoordinates.RIGHT_HAND_Z_UP, *floor_archetypes()))]
     out += robot_logs("world/robot")
     out += glyph_logs()
     out += [(s.entity, (style(s),)) for s in SERIES]
@@ -152,7 +153,7 @@ def overlay_chunks() -> tuple[Any, ...]:
     adds its ghost robot)."""
     import rerun as rr
 
-    return tuple(batch([("world", (rr.ViewCoordinates.RIGHT_HAND_Z_UP,)), *floor_logs("world/floor")]).chunks())
+    return tuple(batch([("world", (rr.ViewCoordinates.RIGHT_HAND_Z_UP, *floor_archetypes()))]).chunks())
 
 
 def batch(logs: Any) -> arrow.Batch:
@@ -173,7 +174,7 @@ def style(s: Series, names: list[str] | None = None, colors: list[Any] | None = 
     """The static SeriesLines of a series: names and colours (another run's in an overlay),
     steps for counts and codes, MinMax aggregation for spiky series (a zoomed-out plot keeps
     the peaks instead of averaging them away)."""
-    return series_style(names or s.names, colors or s.colors, s.step_lines, s.spiky)
+    return series_style(names or s.columns, colors or s.column_colors, s.step_lines, s.spiky)
 
 
 def series_style(names: list[str], colors: list[Any], step_lines: bool = False, spiky: bool = False) -> Any:
@@ -191,7 +192,13 @@ def path_style(color: tuple[int, int, int]) -> list[arrow.Component]:
 
 
 def floor_logs(entity: str, half: float = 1.0, spacing: float = 0.25) -> list[tuple[str, tuple[Any, ...]]]:
-    """`floor` as (entity, archetypes) to log static."""
+    """The floor as (entity, archetypes) to log static."""
+    return [(entity, floor_archetypes(half, spacing))]
+
+
+def floor_archetypes(half: float = 1.0, spacing: float = 0.25) -> tuple[Any, ...]:
+    """The floor at z = 0: a dark plate of half-width `half` [m] and a grid of lines `spacing`
+    [m] apart (on the `world` entity itself, with the view coordinates: one static chunk)."""
     import rerun as rr
 
     plate = rr.Boxes3D(half_sizes=[[half, half, 0.001]], centers=[[0, 0, -0.0011]], colors=packed([(45, 52, 62)]),
@@ -199,7 +206,7 @@ def floor_logs(entity: str, half: float = 1.0, spacing: float = 0.25) -> list[tu
     ticks = np.arange(-half, half + 1e-9, spacing)
     lines = [[[x, -half, 0.0], [x, half, 0.0]] for x in ticks] + [[[-half, y, 0.0], [half, y, 0.0]] for y in ticks]
     grid = rr.LineStrips3D(lines, colors=packed([(170, 180, 190)]), radii=0.001)
-    return [(f"{entity}/plate", (plate,)), (f"{entity}/grid", (grid,))]
+    return plate, grid
 
 
 def _rgba(m: Any, g: int) -> Array:
@@ -283,17 +290,16 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
         ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold", first=True),
         ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa", first=True),
         ts("Damping lambda applied [m]", "solver/damping", first=True),
-        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", "joints/speed_ratio_limit", first=True),
+        ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", first=True),
         ts("Position error [mm]", "tracking/position_error", first=True),
         events, name=FIRST_TAB)
     tabs = rrb.Tabs(
         first,
         rrb.Vertical(ts("Singular values", "manipulability/sigma", legend=False), ts("Yoshikawa", "manipulability/yoshikawa"),
                      ts("log10 condition number", "manipulability/log10_condition"),
-                     ts("Singularity factors / thresholds", "singularity/factor_ratio", "singularity/factor_threshold"),
+                     ts("Singularity factors / thresholds", "singularity/factor_ratio"),
                      ts("Branch", "singularity/branch"), name="Manipulability"),
-        rrb.Vertical(ts("Joint positions (-1 lower limit, +1 upper)", "joints/position_normalised",
-                        "joints/position_normalised_limits", legend=False),
+        rrb.Vertical(ts("Joint positions (-1 lower limit, +1 upper)", "joints/position_normalised", legend=False),
                      ts("Joint velocities", "joints/velocity", "joints/velocity_limits", legend=False), name="Joints"),
         rrb.Vertical(ts("Tracking error: position [mm], orientation [mrad]", "tracking/position_error",
                         "tracking/orientation_error"),
@@ -319,7 +325,7 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
 
 @lru_cache(maxsize=1)
 def base_blueprint() -> tuple[tuple[Any, ...], dict[str, list[str]]]:
-    """A run's blueprint with every view visible and no time selection, as Rerun chunks, and
+    """A run's blueprint with every view visible and no time panel, as Rerun chunks, and
     each time-series view's first entity -> its views' blueprint paths; built once per process
     (`Recorder.begin` builds it while the run goes): logging a Blueprint is some milliseconds of
     Python, sending its chunks a fraction of one. (Rerun gives the logged blueprint as .rrd
@@ -334,14 +340,28 @@ def base_blueprint() -> tuple[tuple[Any, ...], dict[str, list[str]]]:
         path.write_bytes(data)
         reader = RrdReader(path)
         (store,) = reader.blueprints()
-        return tuple(reader.stream(store=store)), views
+        # The time panel is each run's own (`blueprint_storage`): one chunk of it, not two.
+        chunks = [c for c in reader.stream(store=store) if c.entity_path != "/time_panel"]
+    return tuple(_without_log_time(c) for c in chunks), views
+
+
+def _without_log_time(chunk: Any) -> Any:
+    """A logged blueprint chunk without its `log_time` column: the viewer reads a blueprint on
+    its own `blueprint` timeline, and every column is some microseconds of writing."""
+    from rerun.chunk import Chunk
+
+    rb = chunk.to_record_batch()
+    if "log_time" not in rb.schema.names:
+        return chunk
+    (out,) = Chunk.from_record_batch(rb.drop_columns(["log_time"]), index=["blueprint"])
+    return out
 
 
 def blueprint_storage(used: frozenset[str] | None = None, selection: tuple[float, float] | None = None,
                       prefixes: list[str] | None = None) -> Any:
     """A fresh blueprint store for `arrow.Stream.blueprint`. One run's: the cached
     `base_blueprint`, then what is the run's own, logged over it: the views it does not use
-    hidden, the time panel with its selection. An overlay's (`prefixes`): made afresh."""
+    hidden, the time panel with its selection (if any). An overlay's (`prefixes`): made afresh."""
     import rerun as rr
     from rerun import bindings
     from rerun.blueprint.api import create_in_memory_blueprint
@@ -359,8 +379,7 @@ def blueprint_storage(used: frozenset[str] | None = None, selection: tuple[float
         if used is not None and entity not in used:
             for path in paths:
                 stream.log(path, hidden)
-    if selection is not None:
-        stream.log("time_panel", _time_panel(selection))
+    stream.log("time_panel", _time_panel(selection))
     return stream.memory_recording().storage
 
 
@@ -373,8 +392,8 @@ def _selection(selection: tuple[float, float] | None) -> Any:
                                           max=rr.encodings.TimeInt(seconds=selection[1]))
 
 
-def _time_panel(selection: tuple[float, float]) -> Any:
-    """The blueprint's time panel (as `blueprint` makes it) with a time selection."""
+def _time_panel(selection: tuple[float, float] | None) -> Any:
+    """The blueprint's time panel (as `blueprint` makes it), with a time selection or none."""
     from rerun.blueprint.archetypes import TimePanelBlueprint
 
     return TimePanelBlueprint(timeline="sim_time", state="collapsed", time_selection=_selection(selection))

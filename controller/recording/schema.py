@@ -67,7 +67,9 @@ class Series:
     lines). spiky: drawn with MinMax aggregation, so a zoomed-out plot keeps its peaks.
     applies: recorded only for runs where it returns True (a solver's own threshold). world:
     recorded with the 3D view, at its steps (`derived.world_steps`), from the SVDs made there
-    (`writer.world_batch`; `values` unused)."""
+    (`writer.world_batch`; `values` unused). lines: constant lines drawn in the same plot
+    (name, colour, value: a limit, a threshold), recorded as the series' last columns (a
+    column that never changes costs next to nothing, an entity of its own two chunks)."""
 
     entity: str
     names: list[str]
@@ -79,6 +81,23 @@ class Series:
     spiky: bool = False
     applies: Callable[[RunInfo], bool] | None = None
     world: bool = False
+    lines: tuple[tuple[str, tuple[int, int, int], float], ...] = ()
+
+    @property
+    def columns(self) -> list[str]:
+        """The recorded columns' names: the series', then its lines'."""
+        return self.names + [name for name, _, _ in self.lines]
+
+    @property
+    def column_colors(self) -> list[tuple[int, int, int]]:
+        return self.colors + [color for _, color, _ in self.lines]
+
+    def recorded(self, buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
+        """The (n, len(columns)) values recorded: `values`, then the lines' constants."""
+        v = self.values(buf, info, extra)
+        if not self.lines:
+            return v
+        return np.hstack([v, np.broadcast_to(np.array([x for _, _, x in self.lines]), (len(v), len(self.lines)))])
 
 
 def _col(field: str, idx: int | None = None, scale: float = 1.0) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
@@ -104,16 +123,8 @@ def _rb(field: str, k: int | None = None, scale: float = 1.0) -> tuple[tuple[str
     return ((field, None, scale),) if k is None else tuple((field, i, scale) for i in range(k))
 
 
-def _const(*values: float) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
-    return lambda buf, info, extra: np.tile(np.asarray(values, float), (buf.n, 1))
-
-
 def _param(name: str) -> Callable[[RunBuffers, RunInfo, dict[str, Array]], Array]:
     return lambda buf, info, extra: np.full((buf.n, 1), float(info.params[name]))
-
-
-def _joint_position_limits(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
-    return np.tile(np.concatenate([info.joint_lower, info.joint_upper]), (buf.n, 1))
 
 
 def _joint_velocity_limits(buf: RunBuffers, info: RunInfo, extra: dict[str, Array]) -> Array:
@@ -170,23 +181,18 @@ SERIES: list[Series] = [
     Series("manipulability/translational_sigma", [f"sigma_{i + 1} of J[:3] [m/rad]" for i in range(3)],
            [(8, 81, 156), (66, 146, 198), (214, 39, 40)], _extra("sv"), spiky=True, world=True),
     Series("singularity/factor_ratio", [f"{k} |factor| / threshold [-]" for k in KINDS], [KIND_COLORS[k] for k in KINDS],
-           _extra("ratio"), spiky=True),
-    Series("singularity/factor_threshold", ["threshold [-]"], [THRESHOLD_COLOR], _const(1.0), constant=True),
+           _extra("ratio"), spiky=True, lines=(("threshold [-]", THRESHOLD_COLOR, 1.0),)),
     Series("singularity/branch", BRANCH_NAMES, [KIND_COLORS[k] for k in KINDS_BRANCH], _extra("branch"), step_lines=True),
     Series("joints/position", [f"{j} [rad]" for j in JOINT_LABELS], JOINT_COLORS, _col("q"), _rb("q", 6)),
-    Series("joints/position_limits", [f"{j} {b} limit [rad]" for b in ("lower", "upper") for j in JOINT_LABELS],
-           [lighter(c, 0.55) for _ in range(2) for c in JOINT_COLORS], _joint_position_limits, constant=True),
     Series("joints/position_normalised", [f"{j} [-1 lower limit, +1 upper]" for j in JOINT_LABELS], JOINT_COLORS,
-           normalised_positions),
-    Series("joints/position_normalised_limits", ["lower limit [-]", "upper limit [-]"], [LIMIT_COLOR, LIMIT_COLOR],
-           _const(-1.0, 1.0), constant=True),
+           normalised_positions, lines=(("lower limit [-]", LIMIT_COLOR, -1.0), ("upper limit [-]", LIMIT_COLOR, 1.0))),
     Series("joints/velocity", [f"{j} {w} [rad/s]" for w in ("commanded", "measured") for j in JOINT_LABELS],
            JOINT_COLORS + [lighter(c, 0.45) for c in JOINT_COLORS], _joint_velocities,
            _rb("qdot_cmd", 6) + _rb("qd", 6), spiky=True),
     Series("joints/velocity_limits", [f"{j} {b} limit [rad/s]" for b in ("+", "-") for j in JOINT_LABELS],
            [lighter(c, 0.55) for _ in range(2) for c in JOINT_COLORS], _joint_velocity_limits, constant=True),
-    Series("joints/speed_ratio", ["fastest joint |qdot_cmd| / its limit [-]"], [(230, 85, 13)], speed_ratio, spiky=True),
-    Series("joints/speed_ratio_limit", ["speed limit [-]"], [LIMIT_COLOR], _const(1.0), constant=True),
+    Series("joints/speed_ratio", ["fastest joint |qdot_cmd| / its limit [-]"], [(230, 85, 13)], speed_ratio, spiky=True,
+           lines=(("speed limit [-]", LIMIT_COLOR, 1.0),)),
     Series("tracking/position_error", ["position error [mm]"], [TOOL_COLOR], _col("pos_error", scale=1e3),
            _rb("pos_error", scale=1e3), spiky=True),
     Series("tracking/orientation_error", ["orientation error [mrad]"], [(117, 107, 177)], _col("rot_error", scale=1e3),

@@ -257,7 +257,7 @@ def series_batches(info: RunInfo, buf: RunBuffers, extra: dict[str, Array], pref
     for s in recorded(info, SERIES if series is None else series):
         if s.world:  # with the 3D view (world_batch)
             continue
-        values = s.values(buf, info, extra)
+        values = s.recorded(buf, info, extra)
         if s.constant:
             const.add(prefix + s.entity, "Scalars", "scalars", values[ends])
             continue
