@@ -476,7 +476,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print("targets (ratios in this run: per repetition, each case against the floor run just before it, then the")
     print("median over repetitions; rrc run: the median of the (no-record, recording) pairs' ratios):")
-    checks: list[tuple[str, float | None, float, str]] = []
+    checks: list[tuple[str, float | None, float | None, str]] = []
 
     def ratio(a: str, b: str) -> float | None:
         """a / b, from the floor-relative ratios of each repetition (both cases measured against
@@ -506,15 +506,20 @@ def main(argv: list[str] | None = None) -> int:
         checks.append((f"{name} / its reference (wrist_singularity)",
                        ratio(f"{name} on wrist_singularity", f"{name} (reference) on wrist_singularity"), 1.0, "<="))
     rec = ratio("rrc run circle (recording)", "rrc run circle --no-record")
-    checks.append(("recording overhead (rrc run)", None if rec is None else rec - 1.0, 0.15, "<="))
+    # No target: the old 15 % is retired (a recording's fixed cost, ~20 ms, is Rerun's close and
+    # conversion); bench_recording.py measures the per-step write cost, which must stay below the loop's.
+    checks.append(("recording overhead (rrc run)", None if rec is None else rec - 1.0, None, ""))
     for label, pk in mem.items():
         checks.append((f"allocation per step, {label} [KB]", pk / 1024, 2.0, "<="))
     for label, value, bound, op in checks:
         if value is None:
             print(f"  {label:<52} not measured")
             continue
-        ok = value <= bound if op == "<=" else value >= bound
         shown = f"{value:.0%}" if "overhead" in label else f"{value:.2f}"
+        if bound is None:
+            print(f"  {label:<52} {shown:>7}  (a figure, no target)")
+            continue
+        ok = value <= bound if op == "<=" else value >= bound
         bound_shown = f"{bound:.0%}" if "overhead" in label else f"{bound:g}"
         print(f"  {label:<52} {shown:>7}  target {op} {bound_shown:<5} {'holds' if ok else 'MISSED'}")
     tmp.cleanup()
