@@ -14,16 +14,17 @@ class RRCError(Exception):
 def describe(message: str, *, file: str | None = None, line: int | None = None, field: str | None = None,
              value: object = None, has_value: bool = False, expected: str | None = None, origin: str | None = None) -> str:
     """One line saying where (file:line, or the command-line flag), which field, what is wrong,
-    the value and what was expected."""
+    the value and what was expected. `origin`: the flag that set the field's value
+    (`--set KEY=VALUE`), named first: the value is not in the file."""
     flag = field is not None and field.startswith("-")
-    parts = []
+    parts = [origin] if origin else []
     if flag:
         parts.append(f"{field} {file}" if file else str(field))
     else:
         if file:
             parts.append(file + (f":{line}" if line is not None else ""))
         if field:
-            parts.append(f"field '{field}'" + (f" ({origin})" if origin else ""))
+            parts.append(f"field '{field}'")
     text = ": ".join(parts + [message])
     if has_value:
         text += f" (got {value!r})"

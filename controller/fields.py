@@ -105,21 +105,23 @@ class Table:
 @dataclass
 class Source:
     """The file being loaded: its name, its text (for line numbers) and the paths that
-    command-line overrides replaced (their values have no line in the file)."""
+    command-line overrides replaced, each with the flag that set it (`--set KEY=VALUE`,
+    `--grid KEY=VALUES`): their values have no line in the file, and errors name the flag."""
 
     file: str
     text: str
-    overridden: set[toml_lines.Path] = field(default_factory=set)
+    overridden: dict[toml_lines.Path, str] = field(default_factory=dict)
     _lines: dict[toml_lines.Path, int] | None = None
 
-    def _from_command_line(self, path: toml_lines.Path) -> bool:
-        return any(path[:k] in self.overridden for k in range(1, len(path) + 1))
+    def _from_command_line(self, path: toml_lines.Path) -> str | None:
+        """The flag that set `path` or a table holding it, or None."""
+        return next((self.overridden[path[:k]] for k in range(1, len(path) + 1) if path[:k] in self.overridden), None)
 
     def line_of(self, field_name: str, missing: bool = False) -> int | None:
         """The line where the field's value starts; for a `missing` field, the line of the
         nearest table that holds it. None when the value is not in the file."""
         path = toml_lines.field_path(field_name)
-        if not path or self._from_command_line(path):
+        if not path or self._from_command_line(path) is not None:
             return None
         if self._lines is None:
             try:
@@ -136,13 +138,13 @@ class Source:
 
     def error(self, field_name: str, message: str, *, expected: str | None = None, value: Any = None,
               missing: bool = False) -> ScenarioError:
-        origin = "set on the command line" if field_name and self._from_command_line(toml_lines.field_path(field_name)) else None
+        origin = self._from_command_line(toml_lines.field_path(field_name)) if field_name else None
         return ScenarioError(message, file=self.file, field=field_name or None, expected=expected, origin=origin,
                              value=value, has_value=value is not None,
                              line=self.line_of(field_name, missing) if field_name else None)
 
     def warn(self, field_name: str, message: str) -> None:
-        origin = "set on the command line" if self._from_command_line(toml_lines.field_path(field_name)) else None
+        origin = self._from_command_line(toml_lines.field_path(field_name))
         warnings.warn(describe(message, file=self.file, line=self.line_of(field_name), field=field_name, origin=origin),
                       ScenarioWarning, stacklevel=3)
 

@@ -50,8 +50,9 @@ def bundled() -> list[Path]:
 
 
 def load(path_or_name: str | Path, overrides: Mapping[str, str] | None = None,
-         solver: str | None = None) -> Scenario:
-    """Read, override (`--set key=value`, dotted keys), and validate a scenario file."""
+         solver: str | None = None, flags: Mapping[str, str] | None = None) -> Scenario:
+    """Read, override (`--set key=value`, dotted keys), and validate a scenario file. `flags`:
+    the command-line text that set an override key, for errors (default `--set KEY=VALUE`)."""
     path = resolve(path_or_name)
     name = str(path)
     if path.is_dir():
@@ -78,7 +79,8 @@ def load(path_or_name: str | Path, overrides: Mapping[str, str] | None = None,
         raise ScenarioError(f"TOML syntax error: {msg}", file=name, line=line, expected="valid TOML") from None
     ctx = Source(name, text)
     for key, value in (overrides or {}).items():
-        ctx.overridden.add(_apply_override(data, key, value, ctx))
+        flag = (flags or {}).get(key, f"--set {key}={value}")
+        ctx.overridden[_apply_override(data, key, value, ctx, flag)] = flag
     return parse(data, ctx, solver=solver)
 
 
@@ -94,11 +96,13 @@ def parse_overrides(items: Sequence[str]) -> dict[str, str]:
     return out
 
 
-def _apply_override(data: dict[str, Any], key: str, value: str, ctx: Source) -> toml_lines.Path:
-    """Set the dotted `key` of `data` to the TOML value `value`; returns the path it set."""
+def _apply_override(data: dict[str, Any], key: str, value: str, ctx: Source, flag: str) -> toml_lines.Path:
+    """Set the dotted `key` of `data` to the TOML value `value` (given by `flag`); returns the
+    path it set."""
     parts = key.split(".")
     if not all(parts):
-        raise ScenarioError("is a malformed override key", field=key, file=ctx.file, expected="a dotted key such as controller.gain_position")
+        raise ScenarioError("is a malformed override key", field=key, file=ctx.file, origin=flag,
+                            expected="a dotted key such as controller.gain_position")
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
@@ -106,7 +110,7 @@ def _apply_override(data: dict[str, Any], key: str, value: str, ctx: Source) -> 
 
     def index(part: str, n: int) -> int:
         if not (part.isdigit() and int(part) < n):
-            raise ScenarioError(f"override: no element {part!r}", field=key, file=ctx.file,
+            raise ScenarioError(f"override: no element {part!r}", field=key, file=ctx.file, origin=flag,
                                 expected=f"an index from 0 to {n - 1}" if n else "an existing element")
         return int(part)
 
@@ -121,7 +125,8 @@ def _apply_override(data: dict[str, Any], key: str, value: str, ctx: Source) -> 
         node = node.setdefault(part, {}) if isinstance(node, dict) else None
         path.append(part)
         if not isinstance(node, (dict, list)):
-            raise ScenarioError("override: not a table", field=".".join(parts[: i + 1]), file=ctx.file, expected="a table")
+            raise ScenarioError("override: not a table", field=".".join(parts[: i + 1]), file=ctx.file, origin=flag,
+                                expected="a table")
     if isinstance(node, list):
         path.append(index(parts[-1], len(node)))
     else:

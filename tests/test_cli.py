@@ -293,4 +293,19 @@ def test_solver_constructor_errors_from_the_command_line_name_the_file_and_field
     p = rrc("run", "circle", "--solver", "dls-sigma", "--set", "controller.dls-sigma.approach=on",
             "--set", "controller.dls-sigma.cond_stop=10", cwd=tmp_path)
     assert p.returncode == 2
-    assert "circle.toml: field 'controller.dls-sigma.cond_stop' (set on the command line): must be above cond_slow" in p.stderr
+    assert "--set controller.dls-sigma.cond_stop=10: " in p.stderr
+    assert "circle.toml: field 'controller.dls-sigma.cond_stop': must be above cond_slow" in p.stderr
+
+
+@pytest.mark.parametrize(("args", "flag"), [
+    (["run", "circle", "--no-record", "--set", "controller.dls.damping=abc"], "--set controller.dls.damping=abc"),
+    (["sweep", "circle", "--solver", "dls", "--grid", "damping=0.1,abc"], "--grid damping=abc"),
+    (["sweep", "circle", "--solver", "dls", "--grid", "controller.dls.damping=abc"], "--grid controller.dls.damping=abc"),
+])
+def test_a_bad_value_from_a_flag_names_that_flag_first(tmp_path, args, flag):
+    p = rrc(*args, cwd=tmp_path)
+    assert p.returncode == 2
+    err = p.stderr.strip().splitlines()[-1]
+    assert err.startswith(f"rrc: error: {flag}: ") and err.endswith(
+        "circle.toml: field 'controller.dls.damping': has the wrong type (got 'abc'); expected a number >= 0.0"), err
+    assert list(tmp_path.iterdir()) == []

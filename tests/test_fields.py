@@ -26,8 +26,8 @@ gian = 1.0
 """
 
 
-def _table(overridden: set[tuple[str | int, ...]] | None = None) -> Table:
-    src = Source("f.toml", TEXT, overridden or set())
+def _table(overridden: dict[tuple[str | int, ...], str] | None = None) -> Table:
+    src = Source("f.toml", TEXT, overridden or {})
     t = Table(tomllib.loads(TEXT), "", src).table("controller")
     assert t is not None
     return t
@@ -82,9 +82,9 @@ def test_a_missing_key_points_at_the_table_that_should_hold_it():
 
 def test_a_value_from_the_command_line_has_no_line_and_says_where_it_came_from():
     with pytest.raises(ScenarioError) as exc:
-        _table({("controller", "flag")}).number("flag")
+        _table({("controller", "flag"): "--set controller.flag=true"}).number("flag")
     assert exc.value.line is None
-    assert str(exc.value).startswith("f.toml: field 'controller.flag' (set on the command line): has the wrong type")
+    assert str(exc.value).startswith("--set controller.flag=true: f.toml: field 'controller.flag': has the wrong type")
 
 
 @pytest.mark.parametrize("v, ok", [(1, True), (0.5, True), (True, False), ("1", False), (math.inf, False), (None, False)])

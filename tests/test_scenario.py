@@ -130,7 +130,7 @@ by = [0.01, 0.0, 0.0]
     # A value that came from --set has no line in the file: none is given, and its origin is.
     err = _error(_write(tmp_path, text.replace("by = [0.01", "duration = 1.0\nby = [0.01")), {"segments.1.duration": "-2"})
     assert err.field == "segments[1].duration" and err.line is None
-    assert "s.toml: field 'segments[1].duration' (set on the command line): must be positive" in str(err)
+    assert str(err).startswith("--set segments.1.duration=-2: ") and str(err).endswith("s.toml: field 'segments[1].duration': must be positive (got -2.0); expected a positive number")
 
 
 TRICKY = '''# strings that look like keys, tables and comments

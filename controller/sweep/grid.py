@@ -174,10 +174,11 @@ def build(scenario_args: Sequence[str], points: Sequence[Point], overrides: Mapp
         defaults: dict[str, Scenario] = {}
         mine: list[Task] = []
         for solver, setting in points:
-            ov = dict(base)
+            ov, flags = dict(base), {}
             for k, v in setting:
-                ov[k if "." in k else f"controller.{solver}.{k}"] = v
-            scn = scenario.load(arg, ov, solver=solver)
+                key = k if "." in k else f"controller.{solver}.{k}"
+                ov[key], flags[key] = v, f"--grid {k}={v}"
+            scn = scenario.load(arg, ov, solver=solver, flags=flags)
             if solver not in defaults:
                 defaults[solver] = scenario.load(arg, base, solver=solver)
             # a scenario override changes the run itself: only solver parameters can equal the baseline
