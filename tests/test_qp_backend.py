@@ -7,6 +7,8 @@ so a value not updated would show. Tolerance 1e-5 rad/s, against solver toleranc
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,41 @@ def test_a_kept_equality_and_a_cutting_row_match_the_kkt_system(name):
         assert x is not None
         np.testing.assert_allclose(x, ref, atol=TOL, rtol=0)
         assert c @ x <= h + TOL and np.allclose(A @ x, p1, atol=TOL)
+
+
+def test_every_listed_backend_solves_a_box_qp():
+    """available_backends() lists each name once, sorted, osqp among them, and only names that
+    solve: a separable QP whose answer is its unconstrained minimiser clipped to the box. Only
+    OSQP reports iterations (0 for the others)."""
+    names = available_backends()
+    assert "osqp" in names and names == sorted(set(names))
+    P, g = np.diag([2.0, 1.0, 4.0, 1.0, 0.5, 1.0]), -np.ones(6)
+    lo, hi = np.full(6, -0.8), np.full(6, 0.8)
+    ref = np.clip(np.linalg.solve(P, -g), lo, hi)  # P diagonal: each coordinate on its own
+    assert np.any(ref == hi) and np.any(ref < hi)
+    for name in names:
+        be = _backend(name, (0,))
+        x = be.solve(0, P, g, lo, hi, np.zeros((0, 6)), np.zeros(0), None, np.zeros(3))
+        assert x is not None, name
+        np.testing.assert_allclose(x, ref, atol=TOL, rtol=0, err_msg=name)
+        assert (be.iterations > 0) if be.persistent else (be.iterations == 0), name
+
+
+def test_osqp_is_quiet_and_warm_started(capfd):
+    """The persistent OSQP objects print nothing and warn nothing (osqp warns on every solve
+    that leaves raise_error at its default), and solving the same problem again starts from the
+    last answer: fewer iterations than the first time (75 -> 25 here; 75 again cold)."""
+    rng = np.random.default_rng(23)
+    P, g = _spd(rng), 5.0 * rng.normal(size=6)
+    lo, hi = np.full(6, -0.1), np.full(6, 0.1)
+    be = _backend("osqp", (0,))
+    iterations = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(2):
+            x = be.solve(0, P, g, lo, hi, np.zeros((0, 6)), np.zeros(0), None, np.zeros(3))
+            assert x is not None
+            iterations.append(be.iterations)
+    assert iterations[1] < iterations[0]
+    out = capfd.readouterr()
+    assert out.out == "" and out.err == ""

@@ -88,3 +88,14 @@ def test_bounds_reuse_their_arrays(accel_limit):
     l1, u1 = box.bounds(np.zeros(6), np.zeros(6))
     l2, u2 = box.bounds(np.full(6, 0.1), np.zeros(6))
     assert l1 is l2 and u1 is u2  # the hot loop makes no array
+
+
+def test_an_acceleration_limit_below_one_is_a_limit():
+    """accel_limit = 0.5 rad/s^2 (any value > 0 is a limit): the window is qdot_prev +- a dt."""
+    lim = JointLimits(np.full(6, -math.pi), np.full(6, math.pi), np.full(6, 3.0))
+    box = JointBox(lim, DT, K, MARGIN, accel_limit=0.5)
+    assert box.accel
+    prev = np.linspace(-0.2, 0.2, 6)
+    l, u = box.bounds(np.zeros(6), prev)  # far from the position limits: only the window binds
+    np.testing.assert_allclose(l, prev - 0.5 * DT, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(u, prev + 0.5 * DT, rtol=0, atol=1e-15)
