@@ -96,18 +96,22 @@ def test_every_listed_backend_solves_a_box_qp():
 def test_osqp_is_quiet_and_warm_started(capfd):
     """The persistent OSQP objects print nothing and warn nothing (osqp warns on every solve
     that leaves raise_error at its default), and solving the same problem again starts from the
-    last answer: fewer iterations than the first time (75 -> 25 here; 75 again cold)."""
+    last answer: its second solve takes fewer iterations than the same object's with warm
+    starting switched off (25 against 75 here; OSQP's adapted rho alone also helps a cold start)."""
     rng = np.random.default_rng(23)
     P, g = _spd(rng), 5.0 * rng.normal(size=6)
     lo, hi = np.full(6, -0.1), np.full(6, 0.1)
-    be = _backend("osqp", (0,))
-    iterations = []
+    warm, cold = _backend("osqp", (0,)), _backend("osqp", (0,))
+    cold._stages[0][0].update_settings(warm_starting=False)  # the reference: the same set-up, started cold
+    iterations: dict[str, list[int]] = {"warm": [], "cold": []}
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for _ in range(2):
-            x = be.solve(0, P, g, lo, hi, np.zeros((0, 6)), np.zeros(0), None, np.zeros(3))
-            assert x is not None
-            iterations.append(be.iterations)
-    assert iterations[1] < iterations[0]
+            for key, be in (("warm", warm), ("cold", cold)):
+                x = be.solve(0, P, g, lo, hi, np.zeros((0, 6)), np.zeros(0), None, np.zeros(3))
+                assert x is not None
+                iterations[key].append(be.iterations)
+    assert iterations["warm"][0] == iterations["cold"][0]  # the first solve starts from zero either way
+    assert iterations["warm"][1] < iterations["cold"][1]
     out = capfd.readouterr()
     assert out.out == "" and out.err == ""
