@@ -72,6 +72,16 @@ def block_svd(Jv: Array, rows: int = 32768) -> tuple[Array, Array]:
     return s, U
 
 
+def _cross(a: Array, b: Array) -> Array:
+    """Row-wise cross products of (n, 3) arrays, as np.cross gives them (bit for bit) at a third
+    of its overhead."""
+    out = np.empty_like(a)
+    np.subtract(a[:, 1] * b[:, 2], a[:, 2] * b[:, 1], out=out[:, 0])
+    np.subtract(a[:, 2] * b[:, 0], a[:, 0] * b[:, 2], out=out[:, 1])
+    np.subtract(a[:, 0] * b[:, 1], a[:, 1] * b[:, 0], out=out[:, 2])
+    return out
+
+
 def _block_svd(Jv: Array) -> tuple[Array, Array]:
     """block_svd on one batch.
 
@@ -85,7 +95,7 @@ def _block_svd(Jv: Array) -> tuple[Array, Array]:
 
     def vector(lv: Array) -> tuple[Array, Array]:
         M = A - lv[:, None, None] * np.eye(3)
-        c = np.stack([np.cross(M[:, 0], M[:, 1]), np.cross(M[:, 0], M[:, 2]), np.cross(M[:, 1], M[:, 2])], axis=1)
+        c = np.stack([_cross(M[:, 0], M[:, 1]), _cross(M[:, 0], M[:, 2]), _cross(M[:, 1], M[:, 2])], axis=1)
         norms = np.einsum("nki,nki->nk", c, c)
         k = np.argmax(norms, axis=1)
         best = c[np.arange(n), k]
@@ -94,7 +104,7 @@ def _block_svd(Jv: Array) -> tuple[Array, Array]:
 
     v1, n1 = vector(l1)
     v3, n3 = vector(l3)
-    v2 = np.cross(v3, v1)
+    v2 = _cross(v3, v1)
     U = np.stack([v1, v2, v3], axis=2)
     gap = (l1 - l3) ** 2
     bad = (n1 <= 1e-6 * gap) | (n3 <= 1e-6 * gap) | (gap <= 1e-24 * np.maximum(l1 * l1, 1e-300))
