@@ -304,11 +304,16 @@ def kept_rows(values: Array) -> NDArray[np.intp]:
     """The rows of a series (n, k) that are recorded: the first, the last, and every row whose
     bits differ from the row before or after it. The rows left out are the inside of a stretch
     of equal rows, which a line (straight or stepped) through the rows kept draws the same, and
-    which the reader fills back, bit for bit, from the last row kept before them."""
+    which the reader fills back, bit for bit, from the last row kept before them. Every row of a
+    series that changes at most steps (seen on every 16th pair of rows: keeping them all is
+    always right, only less small)."""
     n = len(values)
     if n <= 2:
         return np.arange(n)
     bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+    sample = np.any(bits[16::16] != bits[15:-1:16], axis=1)
+    if len(sample) >= 8 and np.count_nonzero(sample) > 0.75 * len(sample):
+        return np.arange(n)
     changed = np.any(bits[1:] != bits[:-1], axis=1)  # row k + 1 differs from row k
     keep = np.empty(n, dtype=bool)
     keep[0] = keep[-1] = True
