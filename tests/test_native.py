@@ -4,7 +4,9 @@ damped_solve.c) equals its Python twin bit for bit."""
 
 from __future__ import annotations
 
+import gc
 import tempfile
+import weakref
 
 import numpy as np
 import pytest
@@ -112,3 +114,22 @@ def test_a_missing_source_is_reported_not_raised(tmp_path, monkeypatch):
     monkeypatch.setattr(native, "reason", {})
     assert native.load(tmp_path / "gone.c") is None
     assert native.reason["gone"] == f"{tmp_path / 'gone.c'} not found"
+
+
+def test_a_compiled_kernel_keeps_its_scratch_alive_without_its_solver():
+    """adaptive.py keeps only `DampedSolve().kernel`: the arrays the compiled call writes into
+    must live as long as the kernel."""
+    if native._compiler() is None:
+        pytest.skip("no C compiler here")
+    solver = dls.DampedSolve()
+    assert solver.native
+    A = weakref.ref(solver.A)
+    kernel = solver.kernel
+    del solver
+    gc.collect()
+    assert A() is not None
+    junk = [np.full((6, 6), 7.0) for _ in range(1000)]  # would reuse freed memory
+    J, v, out = np.random.default_rng(8).normal(size=(6, 6)), np.ones(6), np.zeros(6)
+    kernel(J, v, 0.01, out)
+    np.testing.assert_allclose(out, J.T @ np.linalg.solve(J @ J.T + 0.01 * np.eye(6), v), rtol=1e-9)
+    assert all(np.all(j == 7.0) for j in junk)

@@ -4,6 +4,9 @@ and over whole runs."""
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import numpy as np
 import pytest
 
@@ -138,3 +141,20 @@ def test_arrays_the_step_cannot_bind_are_refused():
     with pytest.raises(ValueError, match="J must be a C-contiguous float64 array"):
         path_step.PathStep(plan, np.full(6, np.pi), None, 10.0, plan.dt, q=np.zeros(6), J=np.zeros((6, 6)).T,
                            v=np.zeros(6), e=np.zeros(6), qdot=np.zeros(6))
+
+
+def test_the_compiled_calls_keep_their_step_alive():
+    """sim.run keeps only the three calls in its locals: the arrays they write into must live
+    as long as they do."""
+    if native._compiler() is None:
+        pytest.skip("no C compiler here")
+    step, _ = _bound(_plan(np.random.default_rng(0)), True, None)
+    assert step.native
+    alive = weakref.ref(step)
+    reference, feed, finish = step.reference, step.feed, step.finish
+    del step
+    gc.collect()
+    assert alive() is not None
+    reference()
+    feed()
+    assert finish() is False

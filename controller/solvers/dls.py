@@ -86,12 +86,13 @@ class DampedSolve:
         c = lib.rrc_damped_solve
         c.argtypes, c.restype = [ctypes.c_void_p, ctypes.c_double], ctypes.c_int
         python, singular = self._bind(), self._singular
-        b = _Bound(A=self.A.ctypes.data, y=self._y.ctypes.data, pivot_min=PIVOT_MIN)
-        self._b = b  # alive as long as the kernel
+        A, y = self.A, self._y
+        b = _Bound(A=A.ctypes.data, y=y.ctypes.data, pivot_min=PIVOT_MIN)
         at = ctypes.addressof(b)
         bJ = bv = bo = None  # the arrays whose addresses b holds
 
-        def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
+        def kernel(J: Array, v: Array, lam2: float, out: Array, _keep: object = (A, y, b)) -> Array:
+            # _keep: b holds raw addresses; the kernel keeps what they point into alive
             nonlocal bJ, bv, bo
             if J is not bJ or v is not bv or out is not bo:
                 if not (_c_array(J, (6, 6)) and _c_array(v, (6,)) and _c_array(out, (6,))):

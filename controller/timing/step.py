@@ -100,13 +100,23 @@ class PathStep:
                     **{s: getattr(self, s) for s in _SCALARS if s not in ("u", "s_dot", "ratio")},
                     u=0.0, s_dot=float(self.plan_sd[0]), ratio=1.0, k=0, i=0, width=law.WIDTH,
                     guarded=int(self.guarded), accel=int(self.accel), feed=0)
-        self._st = st  # keeps the struct alive as long as the calls
         ref, feed, fin = lib.rrc_reference, lib.rrc_feed, lib.rrc_finish
         for f in (ref, feed, fin):
             f.argtypes, f.restype = [_P], None
         fin.restype = _I
         addr = ctypes.addressof(st)
-        return (lambda: ref(addr)), (lambda: feed(addr)), (lambda: fin(addr) != 0)
+        keep = (self, st)  # st holds raw addresses into self's arrays: each call keeps both alive
+
+        def reference(_keep: object = keep) -> None:
+            ref(addr)
+
+        def feed_(_keep: object = keep) -> None:
+            feed(addr)
+
+        def finish(_keep: object = keep) -> bool:
+            return fin(addr) != 0
+
+        return reference, feed_, finish
 
     def _python(self) -> tuple[Callable[[], None], Callable[[], None], Callable[[], bool]]:
         """step.c in Python: the same mju_* calls, the same expressions."""
