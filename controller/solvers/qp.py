@@ -207,15 +207,14 @@ class QP:
         x = r.qdot
         if self.direction:
             alpha = max_alpha(self._x, l, u) if lu_solve(Jw, vw, 1e-12, self._x) else -1.0
-            r.alpha = max(alpha, 0.0)
             if alpha >= self.p.alpha_min:
                 np.multiply(self._x, alpha, out=x)
                 inside = False  # alpha x meets a bound up to rounding: clipped below
             else:
                 inside = self._least_squares(Jw, vw, r, l, u)
-                r.alpha = max(alpha, 0.0)  # the direction's alpha (position first wrote stage 2's beta)
                 if r.ok:
                     r.status = Status.DAMPED
+            r.alpha = max(alpha, 0.0)  # after the damped solve, which records stage 2's beta there
         else:
             inside = self._least_squares(Jw, vw, r, l, u)
         if r.status == Status.FALLBACK and self.accel and rows_on:
