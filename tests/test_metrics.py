@@ -316,3 +316,19 @@ def test_summary_is_a_typed_object_with_as_dict():
         s.steps = 0  # type: ignore[misc]
     d["params"]["damping"] = 9.0  # a copy: the summary is not changed through it
     assert s.params["damping"] == 0.05
+
+
+def test_accel_limit_ratio_by_brute_force_and_zero_without_limits():
+    """Peak over steps and joints of |qdot_k - qdot_{k-1}| / dt / limit_j, from rest; 0 when
+    the run has no acceleration limits or no steps (its docstring)."""
+    rng = np.random.default_rng(11)
+    qdot, dt = rng.normal(size=(40, 6)), 0.002
+    limit = [5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
+    prev, want = np.zeros(6), 0.0
+    for k in range(40):
+        for j in range(6):
+            want = max(want, abs(qdot[k, j] - prev[j]) / dt / limit[j])
+        prev = qdot[k]
+    assert metrics.accel_limit_ratio(qdot, dt, limit) == pytest.approx(want, rel=1e-12)
+    assert metrics.accel_limit_ratio(qdot, dt, None) == 0.0
+    assert metrics.accel_limit_ratio(np.zeros((0, 6)), dt, limit) == 0.0

@@ -164,9 +164,16 @@ def test_circle_about_an_absolute_centre_and_a_non_unit_normal():
     c = P0 + np.array([0.05, 0.03, 0.0])
     n = np.array([0.0, 0.0, 3.0])
     seg = Circle(1.0, np.pi / 2, n, center=tuple(c))
-    s = seg.sample(np.linspace(0.0, 1.0, 11), P0, R0)
+    t = np.linspace(0.0, 1.0, 11)
+    s = seg.sample(t, P0, R0)
     np.testing.assert_allclose(np.linalg.norm(s.p - c, axis=1), np.linalg.norm(P0 - c), atol=1e-12)
     np.testing.assert_allclose(s.p[-1], c + exp_so3(np.array([0.0, 0.0, np.pi / 2])) @ (P0 - c), atol=1e-12)
+    # every sample on the arc at the profile's fraction of the angle (a normal scaled by its
+    # norm, 9 pi / 2 = pi / 2 at the end, would turn too far in between)
+    frac, _ = seg.profile(t, 1.0)
+    for k in range(len(t)):
+        want = c + exp_so3(np.array([0.0, 0.0, frac[k] * np.pi / 2])) @ (P0 - c)
+        np.testing.assert_allclose(s.p[k], want, atol=1e-12, err_msg=f"sample {k}")
     np.testing.assert_allclose(s.p[:, 2], P0[2], atol=1e-12)
 
 
