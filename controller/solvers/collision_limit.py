@@ -88,7 +88,7 @@ class CollisionLimit:
         G[:] = 0.0
         h[:] = math.inf
         fromto, n, j1, j2 = self._fromto, self._n, self._j1, self._j2
-        nearest = math.inf
+        nearest, active = math.inf, 0
         for r, (g1, g2) in enumerate(pairs):
             dist_r = mujoco.mj_geomDistance(m, d, g1, g2, self.di, fromto)
             nearest = min(nearest, dist_r)
@@ -106,7 +106,8 @@ class CollisionLimit:
                 mujoco.mj_jac(m, d, j1, None, fromto[:3], b1)
                 row += n @ j1
             h[r] = self.scale * (dist_r - self.ds)
-        self.active, self.nearest = len(pairs), nearest
+            active += 1
+        self.active, self.nearest = active, nearest  # rows set: a pair listed beyond d_i sets none
         self._was_active = True
 
 

@@ -1,0 +1,323 @@
+"""The velocity-damper rows of solvers/collision_limit.py, one control step at a time (fast: no
+run), against references computed here: every checked pair measured with mj_geomDistance (the
+pairs within the detection distance, nearest first), the rows' G against central differences of
+that distance over the joint angles, h against the damper's formula with the [collision] table
+of a scenario, and slow_approach against the projections its docstring defines."""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import mujoco
+import numpy as np
+import pytest
+
+from controller import collision, scenario
+from controller.arm import Arm
+from controller.solvers.collision_limit import MAX_PAIRS, CollisionLimit, slow_approach
+
+from .helpers import HOME
+
+# The self_collision scenario's fold (HOME to its target), 95 % of the way: 16 contacts listed, of
+# 14 pairs, two of them twice (floor / wrist 2, shoulder / forearm wrist housing), the flange 12 mm
+# inside the upper arm, pairs of two moving links and of a link and the floor or the base.
+FOLD = HOME + 0.95 * (np.array([0.0, -np.pi / 2, 2.8, -1.05, -np.pi / 2, 0.0]) - HOME)
+FEW = HOME + 0.8 * (np.array([0.0, -np.pi / 2, 2.8, -1.05, -np.pi / 2, 0.0]) - HOME)  # 3 pairs, 4 contacts
+FLANGE = np.array([-0.4869, -0.10915, 0.437859])  # c_flange's centre at HOME [m] (radius 32 mm)
+EPS = 1e-6  # [rad] central-difference step
+
+
+@functools.cache
+def config() -> collision.CollisionConfig:
+    """A [collision] table with no default values, read from a scenario file."""
+    scn = scenario.load("table_reach", {"collision.safety_distance": "0.015", "collision.detection_distance": "0.07",
+                                        "collision.gain": "0.3"})
+    c = scn.collision
+    assert (c.safety_distance, c.detection_distance, c.gain) == (0.015, 0.07, 0.3)
+    return c
+
+
+def spheres(gaps: list[float]) -> tuple[collision.Obstacle, ...]:
+    """Spheres of radius 1 cm below the flange at HOME, `gaps` [m] from its sphere."""
+    out = []
+    for k, g in enumerate(gaps):
+        a, b = np.deg2rad(55.0), np.deg2rad(37.0 * k)
+        u = np.array([np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), -np.cos(a)])
+        out.append(collision.Obstacle("sphere", tuple(FLANGE + u * (0.042 + g)), (0.01,), name=f"s{k}"))
+    return tuple(out)
+
+
+def reference(m: mujoco.MjModel, q: np.ndarray, di: float) -> list[tuple[int, int, float]]:
+    """Every checked pair nearer than di at q, nearest first: (geom 1, geom 2, distance [m])."""
+    d = mujoco.MjData(m)
+    d.qpos[:6] = q
+    mujoco.mj_kinematics(m, d)
+    out = []
+    for g1, g2 in collision.checked_pairs(m):
+        x = mujoco.mj_geomDistance(m, d, int(g1), int(g2), 1.0, None)
+        if x < di:
+            out.append((int(g1), int(g2), float(x)))
+    out.sort(key=lambda p: p[2])
+    return out
+
+
+def distance_gradient(m: mujoco.MjModel, q: np.ndarray, g1: int, g2: int) -> np.ndarray:
+    """d (distance) / d q (6,) [m/rad] by central differences."""
+    d = mujoco.MjData(m)
+
+    def dist(x: np.ndarray) -> float:
+        d.qpos[:6] = x
+        mujoco.mj_kinematics(m, d)
+        return float(mujoco.mj_geomDistance(m, d, g1, g2, 1.0, None))
+
+    return np.array([(dist(q + EPS * e) - dist(q - EPS * e)) / (2 * EPS) for e in np.eye(6)])
+
+
+def rows_at(arm: Arm, q: np.ndarray, cfg: Any, fill: float = 7.0) -> tuple[CollisionLimit, np.ndarray, np.ndarray]:
+    """The limit's rows at q (contacts from mj_forward, as mj_step1 gives them), written over G
+    and h filled with `fill` (so that a row left unwritten shows)."""
+    arm.reset(q)
+    lim = CollisionLimit(arm.model, arm.data, cfg)
+    G, h = np.full((lim.rows, 6), fill), np.full(lim.rows, fill)
+    lim.constraint(q, np.zeros((6, 6)), G, h)
+    return lim, G, h
+
+
+def check_rows(arm: Arm, q: np.ndarray, cfg: Any, ref: list[tuple[int, int, float]], G: np.ndarray, h: np.ndarray) -> None:
+    """Row r is the r-th nearest pair of `ref`: G_r = -grad d (1e-6 m/rad), h_r = xi (d - d_s) /
+    (d_i - d_s) (1e-12); the rows after them inactive (G = 0, h = inf)."""
+    ds, di, xi = cfg.safety_distance, cfg.detection_distance, cfg.gain
+    used = min(len(ref), MAX_PAIRS)
+    for r, (g1, g2, x) in enumerate(ref[:used]):
+        grad = distance_gradient(arm.model, q, g1, g2)
+        assert np.linalg.norm(grad) > 0.05  # a real gradient, not a zero row
+        np.testing.assert_allclose(G[r], -grad, rtol=0, atol=1e-6, err_msg=f"row {r}")
+        assert h[r] == pytest.approx(xi * (x - ds) / (di - ds), rel=0, abs=1e-12), r
+    assert np.all(G[used:] == 0.0) and np.all(h[used:] == math.inf)
+
+
+@functools.cache
+def fold_arm() -> Arm:
+    return Arm(margin=config().detection_distance)
+
+
+def test_rows_at_the_fold_are_the_eight_nearest_pairs():
+    """16 contacts of 14 pairs within d_i (some listed twice): the 8 nearest pairs, each once,
+    in order; moving pairs of two links, links against the floor and the base, one penetrating."""
+    arm, cfg = fold_arm(), config()
+    ref = reference(arm.model, FOLD, cfg.detection_distance)
+    lim, G, h = rows_at(arm, FOLD, cfg)
+    pairs = {tuple(sorted(map(int, g))) for g in arm.data.contact.geom[: arm.data.ncon]}
+    assert arm.data.ncon > len(pairs) > MAX_PAIRS  # duplicates, and more pairs than rows
+    assert len(ref) == len(pairs)  # MuJoCo lists exactly the pairs within d_i
+    assert np.all(np.diff([x for _, _, x in ref[: MAX_PAIRS + 1]]) > 1e-4)  # the order is well defined
+    assert ref[0][2] < 0.0 < ref[1][2]  # one pair in penetration: its normal flips sign
+    static = arm.model.body_weldid[arm.model.geom_bodyid] == 0
+    near = {tuple(sorted((a, b))) for a, b, _ in ref[:MAX_PAIRS]}
+    order = [tuple(map(int, g)) for g in arm.data.contact.geom[: arm.data.ncon] if tuple(sorted(map(int, g))) in near]
+    # as MuJoCo lists them: a world geom (floor, base) as geom 1 and as geom 2, two moving links
+    assert any(static[a] for a, _ in order) and any(static[b] for _, b in order)
+    assert any(not static[a] and not static[b] for a, b in order)
+    check_rows(arm, FOLD, cfg, ref, G, h)
+    assert lim.active == MAX_PAIRS and lim.nearest == pytest.approx(ref[0][2], abs=1e-12)
+
+
+def test_rows_for_few_pairs_pad_with_inactive_ones():
+    arm, cfg = fold_arm(), config()
+    ref = reference(arm.model, FEW, cfg.detection_distance)
+    lim, G, h = rows_at(arm, FEW, cfg)
+    assert len(ref) == 3 and arm.data.ncon == 4
+    check_rows(arm, FEW, cfg, ref, G, h)
+    assert lim.active == 3 and lim.nearest == pytest.approx(ref[0][2], abs=1e-12)
+
+
+def test_rows_against_obstacles_match_the_spheres_closed_form():
+    """Spheres at known gaps from the flange (one 4 mm inside, one beyond d_i): h from the
+    gap itself (centre distance minus radii), not from any MuJoCo distance."""
+    gaps = [-0.004, 0.005, 0.02, 0.035, 0.05, 0.065, 0.09]
+    cfg = config()
+    arm = Arm(obstacles=spheres(gaps), margin=cfg.detection_distance)
+    ref = reference(arm.model, HOME, cfg.detection_distance)
+    lim, G, h = rows_at(arm, HOME, cfg)
+    assert len(ref) == 12  # 6 spheres within d_i of the flange, and of wrists 1 and 2
+    check_rows(arm, HOME, cfg, ref, G, h)
+    flange = arm.model.geom("c_flange").id
+    ds, di, xi = cfg.safety_distance, cfg.detection_distance, cfg.gain
+    rows = {(a, b): r for r, (a, b, _) in enumerate(ref[:MAX_PAIRS])}
+    seen = 0
+    for k, gap in enumerate(gaps):
+        s = arm.model.geom(f"s{k}").id
+        r = rows.get((min(s, flange), max(s, flange)))
+        if r is not None:
+            assert h[r] == pytest.approx(xi * (gap - ds) / (di - ds), abs=1e-12)
+            seen += 1
+    assert seen == 5  # the sixth flange pair (6.5 cm) is not among the 8 nearest; the 9 cm one is outside
+    assert lim.nearest == pytest.approx(-0.004, abs=1e-12)
+
+
+def test_a_pair_exactly_at_the_thresholds():
+    """With d_s and d_i set to two pairs' measured distances: h = 0 exactly at d_s; the pair at
+    d_i, and the pairs beyond it that a larger gap makes MuJoCo list, get no row."""
+    obstacles = spheres([0.01, 0.02, 0.03, 0.04, 0.055])
+    arm = Arm(obstacles=obstacles, margin=0.12)  # gap 6 cm per geom: pairs listed up to 12 cm
+    m = arm.model
+    d = mujoco.MjData(m)
+    d.qpos[:6] = HOME
+    mujoco.mj_kinematics(m, d)
+    flange = m.geom("c_flange").id
+    at = [float(mujoco.mj_geomDistance(m, d, m.geom(f"s{k}").id, flange, 1.0, None)) for k in (0, 3)]
+    cfg = collision.CollisionConfig("on", at[0], at[1], 0.3)
+    ref = reference(m, HOME, cfg.detection_distance)
+    lim, G, h = rows_at(arm, HOME, cfg)
+    listed = {tuple(sorted(map(int, g))) for g in arm.data.contact.geom[: arm.data.ncon]}
+    assert len(listed) > len(ref)  # some pairs listed are beyond d_i
+    assert not any(max(a, b) == m.geom("s3").id and min(a, b) == flange for a, b, _ in ref)  # d = d_i: out
+    assert len(ref) < MAX_PAIRS
+    check_rows(arm, HOME, cfg, ref, G, h)
+    r0 = [r for r, (a, b, _) in enumerate(ref) if {a, b} == {flange, m.geom("s0").id}]
+    assert len(r0) == 1 and h[r0[0]] == 0.0  # d = d_s: may not approach at all
+    assert lim.active == len(ref)  # rows set, not pairs listed
+
+
+def test_no_contacts_clears_the_rows_once():
+    """Nothing within d_i (ncon = 0): the first call clears the rows (also right after rows were
+    set), later ones write nothing (the rows are the limit's own views: nobody else writes them)."""
+    arm, cfg = fold_arm(), config()
+    lim, G, h = rows_at(arm, FOLD, cfg)
+    assert lim.active == MAX_PAIRS
+    arm.reset(HOME)
+    assert arm.data.ncon == 0
+    lim.constraint(HOME, np.zeros((6, 6)), G, h)
+    assert lim.active == 0 and lim.nearest == math.inf
+    assert np.all(G == 0.0) and np.all(h == math.inf)
+    G[:], h[:] = 3.0, 4.0
+    lim.constraint(HOME, np.zeros((6, 6)), G, h)
+    assert np.all(G == 3.0) and np.all(h == 4.0) and lim.active == 0
+    fresh, G2, h2 = rows_at(arm, HOME, cfg)  # a new limit's first call clears too
+    assert fresh.active == 0 and np.all(G2 == 0.0) and np.all(h2 == math.inf)
+
+
+def test_the_model_is_checked():
+    cfg = config()
+    CollisionLimit(fold_arm().model, fold_arm().data, cfg)  # gap exactly d_i / 2: accepted
+    plain = Arm()
+    with pytest.raises(ValueError, match="gap >= half the detection distance"):
+        CollisionLimit(plain.model, plain.data, cfg)
+    narrow = Arm(margin=0.99 * cfg.detection_distance)
+    with pytest.raises(ValueError, match="margin 0 and gap"):
+        CollisionLimit(narrow.model, narrow.data, cfg)
+    m = Arm(margin=cfg.detection_distance).model
+    visual = int(np.flatnonzero((m.geom_contype == 0) & (m.geom_conaffinity == 0))[0])
+    m.geom_margin[visual] = 0.01  # a visual geom's margin does not matter
+    CollisionLimit(m, mujoco.MjData(m), cfg)
+    m.geom_margin[m.geom("c_flange").id] = 0.01
+    with pytest.raises(ValueError, match="margin 0"):
+        CollisionLimit(m, mujoco.MjData(m), cfg)
+    m7 = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body></worldbody></mujoco>")
+    with pytest.raises(ValueError, match="only dofs are the arm's six joints"):
+        CollisionLimit(m7, mujoco.MjData(m7), cfg)
+    lim = CollisionLimit(fold_arm().model, fold_arm().data, cfg)
+    assert lim.rows == MAX_PAIRS == 8 and lim.active == 0 and lim.nearest == math.inf
+
+
+# slow_approach: qdot -= (G_i qdot - h_i) G_i / |G_i|^2 for each row it breaks by more than
+# 1e-12, in order, `passes` times at most; rows with h = inf are off.
+
+def projections(G: np.ndarray, h: np.ndarray, qdot: np.ndarray, passes: int) -> np.ndarray:
+    x = qdot.copy()
+    for _ in range(passes):
+        for g, c in zip(G, h):
+            if np.isfinite(c) and g @ x - c > 1e-12:
+                x = x - (g @ x - c) / (g @ g) * g
+    return x
+
+
+class Counted:
+    """h as an iterable that counts how often the rows are scanned (one scan per pass)."""
+
+    def __init__(self, h: np.ndarray) -> None:
+        self.h, self.scans = h, 0
+
+    def __iter__(self) -> Iterator[float]:
+        self.scans += 1
+        return iter(self.h.tolist())
+
+
+def test_slow_approach_keeps_a_command_that_holds_every_row():
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        G = rng.normal(size=(MAX_PAIRS, 6))
+        qdot = rng.normal(size=6)
+        h = G @ qdot + rng.uniform(0.0, 0.5, MAX_PAIRS)  # all hold, some with margin 0
+        h[0] = G[0] @ qdot  # exactly on a row
+        h[5:] = math.inf
+        before = qdot.copy()
+        counted = Counted(h)
+        assert slow_approach(G, counted, qdot) is False
+        assert np.array_equal(qdot, before) and counted.scans == 1
+
+
+def test_slow_approach_ignores_inactive_rows_and_tiny_excess():
+    G = np.zeros((MAX_PAIRS, 6))
+    G[:, 0] = 1.0
+    h = np.full(MAX_PAIRS, math.inf)  # rows off, though qdot_0 = 5 is far beyond any finite h
+    qdot = np.array([5.0, 1, 2, 3, 4, 5])
+    assert not slow_approach(G, h, qdot) and qdot[0] == 5.0
+    h[3] = 5.0 - 5e-13  # an excess of 1e-12 or less is let through (rounding, not an approach)
+    assert not slow_approach(G, h, qdot) and qdot[0] == 5.0
+    h[3] = 5.0 - 1e-9
+    assert slow_approach(G, h, qdot) and qdot[0] == pytest.approx(5.0 - 1e-9, abs=1e-15)
+    np.testing.assert_array_equal(qdot[1:], [1, 2, 3, 4, 5])
+    exact = np.array([1e-12, 0, 0, 0, 0, 0])  # an excess of exactly 1e-12
+    assert not slow_approach(np.eye(6)[:1], np.zeros(1), exact) and exact[0] == 1e-12
+
+
+def test_slow_approach_removes_only_the_excess_along_each_row():
+    """Orthogonal rows (unequal norms, some holding, some not): one pass puts every broken row
+    exactly on its bound, the others' components untouched; a second scan finds nothing."""
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        Q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        G = Q[:4] * rng.uniform(0.2, 3.0, size=(4, 1))
+        qdot = rng.normal(size=6)
+        h = G @ qdot + np.array([-0.3, 0.2, -0.1, 0.4])  # rows 0 and 2 broken
+        before = qdot.copy()
+        counted = Counted(h)
+        assert slow_approach(G, counted, qdot) is True
+        assert counted.scans == 2
+        np.testing.assert_allclose(G @ qdot, [h[0], G[1] @ before, h[2], G[3] @ before], rtol=0, atol=1e-12)
+        change = qdot - before
+        np.testing.assert_allclose(change, (-0.3 / (G[0] @ G[0])) * G[0] + (-0.1 / (G[2] @ G[2])) * G[2],
+                                   rtol=0, atol=1e-12)
+
+
+def test_slow_approach_passes_over_rows_that_interact():
+    """Two rows 150 degrees apart (a narrow wedge), both broken: each projection breaks the other again, so the
+    result is the given number of passes of projections (3 by default), approaching the corner
+    of the two bounds pass by pass."""
+    a = np.array([1.0, 0.0, 0, 0, 0, 0])
+    b = np.array([np.cos(5 * np.pi / 6), np.sin(5 * np.pi / 6), 0, 0, 0, 0]) * 2.0
+    G = np.vstack([a, b, np.zeros((MAX_PAIRS - 2, 6))])
+    h = np.concatenate([[0.1, 0.3], np.full(MAX_PAIRS - 2, math.inf)])
+    start = np.array([2.0, 1.5, 0.3, -0.2, 0.1, 0.7])
+    worst = []
+    for passes in (1, 2, 3, 4, 40):
+        qdot = start.copy()
+        counted = Counted(h)
+        assert slow_approach(G, counted, qdot, passes) is True
+        assert counted.scans == passes
+        np.testing.assert_allclose(qdot, projections(G, h, start, passes), rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(qdot[2:], start[2:])
+        worst.append(float(np.max(G[:2] @ qdot - h[:2])))
+    assert worst[0] > worst[1] > worst[2] > worst[3] > 1e-3 and worst[-1] < 1e-4
+    qdot = start.copy()
+    slow_approach(G, h, qdot)
+    np.testing.assert_allclose(qdot, projections(G, h, start, 3), rtol=0, atol=1e-12)
+    # converged within the passes: stops at the first scan that finds nothing
+    qdot = start.copy()
+    counted = Counted(h)
+    slow_approach(G, counted, qdot, 200)
+    assert 40 < counted.scans < 200 and np.all(G[:2] @ qdot - h[:2] <= 1e-12)
