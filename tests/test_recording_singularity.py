@@ -210,6 +210,15 @@ def test_first_blueprint_tab_holds_the_listed_views_and_opens_on_the_first_singu
         contents = {nm: bp[f"/{c}/ViewContents"]["ViewContents:query"] for nm, c in zip(names, first["ContainerBlueprint:contents"])}
         assert contents["sigma_6 and the solver's threshold"] == ["/manipulability/sigma_min", "/manipulability/sigma_threshold"]
         assert contents["Damping lambda applied [m]"] == ["/solver/damping"] and contents["Events"] == ["/events"]
+        # A fixed lambda (dls) is a flat line: its axis from 0 to 1.25 lambda (Rerun would centre
+        # it in +-1, where 0.05 reads as 0); an adaptive one keeps Rerun's automatic range.
+        d = buf.damping[:buf.n]
+        axis = bp.get(f"/{first['ContainerBlueprint:contents'][2]}/ScalarAxis")
+        if solver == "dls":
+            assert d[0] == 0.05 and np.all(d == d[0])
+            assert axis is not None and axis["ScalarAxis:range"] == [[0.0, 1.25 * max(0.05, float(buf.damping_dir[:buf.n].max()))]]
+        else:
+            assert axis is None and d.max() > d.min()
         visible = {nm: _one(c.get("ViewBlueprint:visible", True)) for nm, c in zip(names, children)}
         # dls has no threshold and no w0; dls-sigma has epsilon; neither has w0. Both damp.
         assert visible["sigma_6 and the solver's threshold"] and not visible["Yoshikawa w and the solver's w0"]

@@ -257,6 +257,7 @@ def geom_archetypes(m: Any, g: int, rgba: Any = None) -> tuple[Any, Any] | None:
 # The first tab's views: (view name, entities); a view is hidden when its first entity is
 # not in `used` (a solver that never damps, a threshold the solver does not have).
 FIRST_TAB = "Singularity & damping"
+DAMPING = "solver/damping"  # the first entity of the damping plots (the first tab's, the Solver tab's)
 
 
 def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = None,
@@ -289,7 +290,7 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
     first = rrb.Vertical(
         ts("sigma_6 and the solver's threshold", "manipulability/sigma_min", "manipulability/sigma_threshold", first=True),
         ts("Yoshikawa w and the solver's w0", "manipulability/yoshikawa_threshold", "manipulability/yoshikawa", first=True),
-        ts("Damping lambda applied [m]", "solver/damping", first=True),
+        ts("Damping lambda applied [m]", DAMPING, first=True),
         ts("Fastest joint |qdot| / its limit", "joints/speed_ratio", first=True),
         ts("Position error [mm]", "tracking/position_error", first=True),
         events, name=FIRST_TAB)
@@ -307,7 +308,7 @@ def blueprint(prefixes: list[str] | None = None, used: frozenset[str] | None = N
                         "tracking/path_rot_deviation"),
                      ts("Path parameter s [s] and its rate s_dot [-]", "timing/s", "timing/s_dot"),
                      ts("Clearance [mm]", "collision/clearance"), name="Tracking"),
-        rrb.Vertical(ts("Damping", "solver/damping", "solver/damping_dir", legend=False), ts("Alpha", "solver/alpha"),
+        rrb.Vertical(ts("Damping", DAMPING, "solver/damping_dir", legend=False), ts("Alpha", "solver/alpha"),
                      ts("Status", "solver/status"), ts("Iterations", "solver/iterations"), ts("ok", "solver/ok"),
                      ts("Active limits", "solver/active_limits"), ts("Controller time", "solver/time_us"),
                      name="Solver"),
@@ -358,14 +359,15 @@ def _without_log_time(chunk: Any) -> Any:
 
 
 def blueprint_storage(used: frozenset[str] | None = None, selection: tuple[float, float] | None = None,
-                      prefixes: list[str] | None = None) -> Any:
+                      prefixes: list[str] | None = None, damping_top: float | None = None) -> Any:
     """A fresh blueprint store for `arrow.Stream.blueprint`. One run's: the cached
     `base_blueprint`, then what is the run's own, logged over it: the views it does not use
-    hidden, the time panel with its selection (if any). An overlay's (`prefixes`): made afresh."""
+    hidden, the damping plots' axis from 0 to `damping_top` [m] (if given: a fixed lambda), the
+    time panel with its selection (if any). An overlay's (`prefixes`): made afresh."""
     import rerun as rr
     from rerun import bindings
     from rerun.blueprint.api import create_in_memory_blueprint
-    from rerun.blueprint.archetypes import ViewBlueprint
+    from rerun.blueprint.archetypes import ScalarAxis, ViewBlueprint
 
     if prefixes is not None:
         return create_in_memory_blueprint(application_id=APPLICATION_ID, blueprint=blueprint(prefixes, used, selection)).storage
@@ -379,6 +381,9 @@ def blueprint_storage(used: frozenset[str] | None = None, selection: tuple[float
         if used is not None and entity not in used:
             for path in paths:
                 stream.log(path, hidden)
+    if damping_top is not None:
+        for path in views[DAMPING]:
+            stream.log(f"{path}/ScalarAxis", ScalarAxis(range=(0.0, damping_top)))
     stream.log("time_panel", _time_panel(selection))
     return stream.memory_recording().storage
 

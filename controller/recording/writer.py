@@ -175,13 +175,13 @@ class Recorder:
             send(props)
             name = f"{info.scenario} / {info.solver}" + ("" if info.completed else " (incomplete)")
             ev = events_batch(info, buf, "events", summary.get("warnings", ()))
-            used, sel = used_entities(info, buf, extra), selection(info, buf)
+            used, sel, top = used_entities(info, buf, extra), selection(info, buf), damping_axis(buf)
             for stream in (out, live) if live is not None else (out,):
                 stream.name(name)
                 if ev is not None:
                     stream.send_batches(ev)
                 collisions.send(stream.rec, info, buf)
-                stream.blueprint(scene.blueprint_storage(used, sel), active=stream is live)
+                stream.blueprint(scene.blueprint_storage(used, sel, damping_top=top), active=stream is live)
             out.flush()  # everything else is written before the end marker
             end = arrow.Batch(None, 1)
             end.add_values("__properties/end", steps=buf.n, series=len(SERIES))
@@ -392,6 +392,18 @@ def used_entities(info: RunInfo, buf: RunBuffers, extra: dict[str, Array] | None
     if not np.any(buf.iterations[:n]):
         unused.add("solver/iterations")
     return frozenset(s.entity for s in recorded(info) if s.entity not in unused)
+
+
+def damping_axis(buf: RunBuffers) -> float | None:
+    """The top of the damping plots' axis [m] for a run whose damping is one constant > 0 (fixed
+    lambda), else None (Rerun's automatic range): Rerun centres a flat line in a range of +-1,
+    where lambda = 0.05 m reads as 0. 1.25 x the largest damping shown (lambda and the
+    per-direction damping), so the line sits below the top."""
+    n = buf.n
+    d = buf.damping[:n]
+    if not n or not d[0] > 0.0 or not np.all(d == d[0]):
+        return None
+    return 1.25 * max(float(d[0]), float(np.max(buf.damping_dir[:n])))
 
 
 def selection(info: RunInfo, buf: RunBuffers) -> tuple[float, float] | None:
