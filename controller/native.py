@@ -39,8 +39,15 @@ def cache_dir() -> Path:
 
 
 def _compiler() -> list[str] | None:
-    cc = shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")
-    return cc if cc and shutil.which(cc[0]) else None
+    """$CC if set (it alone), else the compiler Python was built with, else cc, else gcc:
+    the first found on PATH."""
+    if os.environ.get("CC"):
+        cc = shlex.split(os.environ["CC"])
+        return cc if cc and shutil.which(cc[0]) else None
+    for cc in (shlex.split(sysconfig.get_config_var("CC") or ""), ["cc"], ["gcc"]):
+        if cc and shutil.which(cc[0]):
+            return cc
+    return None
 
 
 def _mujoco_library() -> Path | None:

@@ -5,6 +5,7 @@ damped_solve.c) equals its Python twin bit for bit."""
 from __future__ import annotations
 
 import gc
+import shutil
 import tempfile
 import weakref
 
@@ -133,3 +134,13 @@ def test_a_compiled_kernel_keeps_its_scratch_alive_without_its_solver():
     kernel(J, v, 0.01, out)
     np.testing.assert_allclose(out, J.T @ np.linalg.solve(J @ J.T + 0.01 * np.eye(6), v), rtol=1e-9)
     assert all(np.all(j == 7.0) for j in junk)
+
+
+def test_the_compiler_is_cc_when_pythons_own_is_missing_and_none_for_a_missing_CC(monkeypatch):
+    if shutil.which("cc") is None:
+        pytest.skip("no cc here")
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setattr(native.sysconfig, "get_config_var", lambda key: "no-such-compiler -pthread")
+    assert native._compiler() == ["cc"]
+    monkeypatch.setenv("CC", "no-such-compiler")  # asked for by name: no silent substitute
+    assert native._compiler() is None
