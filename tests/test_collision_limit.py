@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -203,24 +204,99 @@ def test_no_contacts_clears_the_rows_once():
 def test_the_model_is_checked():
     cfg = config()
     CollisionLimit(fold_arm().model, fold_arm().data, cfg)  # gap exactly d_i / 2: accepted
+    geoms = ("the model's collision geoms need margin 0 and gap >= half the detection distance "
+             "(collision.scene_model(..., margin=detection_distance))")
     plain = Arm()
-    with pytest.raises(ValueError, match="gap >= half the detection distance"):
+    with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):
         CollisionLimit(plain.model, plain.data, cfg)
     narrow = Arm(margin=0.99 * cfg.detection_distance)
-    with pytest.raises(ValueError, match="margin 0 and gap"):
+    with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):
         CollisionLimit(narrow.model, narrow.data, cfg)
     m = Arm(margin=cfg.detection_distance).model
     visual = int(np.flatnonzero((m.geom_contype == 0) & (m.geom_conaffinity == 0))[0])
-    m.geom_margin[visual] = 0.01  # a visual geom's margin does not matter
+    m.geom_margin[visual] = 0.01  # a visual geom's margin and gap do not matter
+    m.geom_gap[visual] = 0.0
     CollisionLimit(m, mujoco.MjData(m), cfg)
-    m.geom_margin[m.geom("c_flange").id] = 0.01
-    with pytest.raises(ValueError, match="margin 0"):
+    floor = m.geom("floor").id
+    m.geom_contype[floor], m.geom_gap[floor] = 0, 0.0  # still collides (conaffinity 1): it counts
+    with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):
         CollisionLimit(m, mujoco.MjData(m), cfg)
-    m7 = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body></worldbody></mujoco>")
-    with pytest.raises(ValueError, match="only dofs are the arm's six joints"):
-        CollisionLimit(m7, mujoco.MjData(m7), cfg)
+    m.geom_contype[floor], m.geom_gap[floor] = 1, 0.5 * cfg.detection_distance
+    m.geom_margin[m.geom("c_flange").id] = 0.01
+    with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):
+        CollisionLimit(m, mujoco.MjData(m), cfg)
+    m1 = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body></worldbody></mujoco>")
+    with pytest.raises(ValueError, match="^the collision limit needs a model whose only dofs are the arm's six joints$"):
+        CollisionLimit(m1, mujoco.MjData(m1), cfg)
     lim = CollisionLimit(fold_arm().model, fold_arm().data, cfg)
     assert lim.rows == MAX_PAIRS == 8 and lim.active == 0 and lim.nearest == math.inf
+
+
+def tune(arm: Arm, name: str, target: float) -> None:
+    """Set obstacle sphere `name`'s radius so that mj_geomDistance to the flange at the current
+    kinematics is exactly `target` [m] (searched ulp by ulp about the closed form)."""
+    m, d = arm.model, arm.data
+    g, f = m.geom(name).id, m.geom("c_flange").id
+    r0 = float(np.linalg.norm(d.geom_xpos[g] - d.geom_xpos[f]) - m.geom_size[f, 0]) - target
+    for k in sorted(range(-200, 201), key=abs):
+        m.geom_size[g, 0] = r0 + k * np.spacing(r0)
+        if all(mujoco.mj_geomDistance(m, d, a, b, 1.0, None) == target for a, b in ((g, f), (f, g))):
+            return
+    raise AssertionError(f"no radius puts {name} exactly {target} m from the flange")
+
+
+@pytest.mark.parametrize("at", [0.0, 2.0**-31, 2.0**-29])
+def test_a_pair_touching_has_no_direction(at: float):
+    """A pair at distance 0 has no normal: below 1e-9 m (exactly 0, and 2^-31 = 0.47e-9 m) it gets
+    no row (nor counts as one), and the pairs after it still do; at 2^-29 = 1.9e-9 m it has its
+    row. (No distance of geoms this size is the double 1e-9 itself: theirs are multiples of
+    2^-59 m, and 1e-9 is an odd multiple of 2^-82.)"""
+    cfg = config()
+    arm = Arm(obstacles=spheres([0.0, 0.02]), margin=cfg.detection_distance)
+    arm.reset(HOME)
+    tune(arm, "s0", at)
+    m = arm.model
+    s0, flange = m.geom("s0").id, m.geom("c_flange").id
+    ref = reference(m, HOME, cfg.detection_distance)
+    assert ref[0][:2] == (min(s0, flange), max(s0, flange)) and ref[0][2] == at and len(ref) < MAX_PAIRS
+    lim, G, h = rows_at(arm, HOME, cfg)
+    if at < 1e-9:
+        assert np.all(G[0] == 0.0) and h[0] == math.inf
+        check_rows(arm, HOME, cfg, ref[1:], G[1:], h[1:])
+        assert lim.active == len(ref) - 1
+    else:
+        check_rows(arm, HOME, cfg, ref, G, h)
+        assert lim.active == len(ref)
+    assert lim.nearest == at
+
+
+CHAIN = """<mujoco><worldbody>
+  <geom name="ob" type="sphere" size="0.05" pos="0.1 0.1 0" contype="1" conaffinity="1" gap="0.035"/>
+  <body name="b1"><joint type="hinge" axis="0 0 1"/>
+    <geom name="g1" type="capsule" fromto="0 0 0 0.1 0 0" size="0.02" contype="2" conaffinity="3" gap="0.035"/>
+    {chain}
+  </body></worldbody></mujoco>"""
+
+
+def test_the_first_body_may_move():
+    """A model whose first body carries the first joint (no fixed base): its geom near a world
+    sphere (3 cm at q = 0, approaching at 0.1 m/rad about joint 1) has its row."""
+    inner = ""
+    for _ in range(5):
+        inner = f"<body pos='0 0 0.3'><joint type='hinge' axis='1 0 0'/><inertial pos='0 0 0' mass='1' diaginertia='1 1 1'/>{inner}</body>"
+    m = mujoco.MjModel.from_xml_string(CHAIN.format(chain=inner))
+    d = mujoco.MjData(m)
+    assert m.nv == 6 and m.body_weldid[1] == 1
+    mujoco.mj_forward(m, d)
+    cfg = config()
+    ref = reference(m, np.zeros(6), cfg.detection_distance)
+    assert len(ref) == 1 and ref[0][2] == pytest.approx(0.03, abs=1e-12)
+    lim = CollisionLimit(m, d, cfg)
+    G, h = np.full((lim.rows, 6), 7.0), np.full(lim.rows, 7.0)
+    lim.constraint(np.zeros(6), np.zeros((6, 6)), G, h)
+    np.testing.assert_allclose(G[0], [0.1, 0, 0, 0, 0, 0], rtol=0, atol=1e-9)  # -grad d: d falls 0.1 m/rad
+    assert h[0] == pytest.approx(cfg.gain * (0.03 - cfg.safety_distance) / (cfg.detection_distance - cfg.safety_distance))
+    assert np.all(G[1:] == 0.0) and np.all(h[1:] == math.inf) and lim.active == 1
 
 
 # slow_approach: qdot -= (G_i qdot - h_i) G_i / |G_i|^2 for each row it breaks by more than
