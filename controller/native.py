@@ -32,10 +32,15 @@ _loaded: dict[str, ctypes.CDLL | None] = {}
 
 
 def cache_dir() -> Path:
+    """$RRC_CACHE_DIR as given, else $XDG_CACHE_HOME/rrc, else ~/.cache/rrc, the last two only
+    when absolute (the XDG rule; a user without a home would otherwise get a folder named '~'
+    in the working directory), else a folder in the temporary directory."""
     if os.environ.get("RRC_CACHE_DIR"):
         return Path(os.environ["RRC_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "rrc"
+    for base, sub in ((os.environ.get("XDG_CACHE_HOME"), "rrc"), (os.path.expanduser("~"), ".cache/rrc")):
+        if base and Path(base).is_absolute():
+            return Path(base) / sub
+    return Path(tempfile.gettempdir()) / f"rrc-{os.getuid()}"
 
 
 def _compiler() -> list[str] | None:

@@ -144,3 +144,16 @@ def test_the_compiler_is_cc_when_pythons_own_is_missing_and_none_for_a_missing_C
     assert native._compiler() == ["cc"]
     monkeypatch.setenv("CC", "no-such-compiler")  # asked for by name: no silent substitute
     assert native._compiler() is None
+
+
+def test_the_cache_folder_is_never_relative(monkeypatch, tmp_path):
+    monkeypatch.delenv("RRC_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert native.cache_dir() == tmp_path / "xdg" / "rrc"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/cache")  # not absolute: ignored (XDG)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert native.cache_dir() == tmp_path / "home" / ".cache" / "rrc"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setattr(native.os.path, "expanduser", lambda p: p)  # no home: '~' stays '~'
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    assert native.cache_dir() == tmp_path / "tmp" / f"rrc-{native.os.getuid()}"
