@@ -2,10 +2,9 @@
 with ctypes (timing/step.c, solvers/damped_solve.c).
 
 The library is cached by the hash of its source, the MuJoCo version and the flags, in
-$RRC_CACHE_DIR, else $XDG_CACHE_HOME/rrc, else ~/.cache/rrc (if none can be written, a folder
-in the temporary directory), and written under a temporary
-name and renamed, so that processes starting together (a sweep's workers) never load a
-half-written file. Without a C compiler, MuJoCo's headers or a writable cache, `load`
+`cache_dir()` (if that cannot be written, a folder in the temporary directory), written under
+a temporary name and renamed, so that processes starting together (a sweep's workers) never
+load a half-written file. Without a C compiler, MuJoCo's headers or a writable cache, `load`
 returns None and says why in `reason`: the caller then runs its Python twin, which gives the
 same numbers. RRC_NATIVE=0 in the environment makes `load` return None too.
 """
