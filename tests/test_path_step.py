@@ -158,3 +158,11 @@ def test_the_compiled_calls_keep_their_step_alive():
     reference()
     feed()
     assert finish() is False
+
+
+def test_a_reference_row_laid_out_otherwise_than_step_c_reads_it_is_refused(monkeypatch):
+    if native._compiler() is None:
+        pytest.skip("no C compiler here")
+    monkeypatch.setattr(law, "COLUMNS", {**law.COLUMNS, "twist": (13, 19), "qprime": (7, 13)})
+    with pytest.raises(RuntimeError, match="no longer match step.c's offsets"):
+        _bound(_plan(np.random.default_rng(0)), True, None)

@@ -29,6 +29,8 @@ from ..rotations import Array
 from . import law
 
 SOURCE = Path(__file__).with_name("step.c")
+# the reference row's columns as step.c reads them (ref + 7: the twist, + 13: q', + 19: q)
+STEP_C_COLUMNS = {"p": (0, 3), "quat_conj": (3, 7), "twist": (7, 13), "qprime": (13, 19), "q": (19, 25)}
 _P, _D, _L, _I = ctypes.c_void_p, ctypes.c_double, ctypes.c_long, ctypes.c_int
 _ARRAYS = ("table", "slope", "plan_sd", "plan_feed", "ref", "q", "J", "v", "qdot", "qff", "qfb", "jq", "vfb", "e",
            "inv_v", "inv_da", "prev", "d", "u_log", "sd_log")
@@ -96,6 +98,8 @@ class PathStep:
         self.reference, self.feed, self.finish = calls
 
     def _native(self, lib: ctypes.CDLL) -> tuple[Callable[[], None], Callable[[], None], Callable[[], bool]]:
+        if law.COLUMNS != STEP_C_COLUMNS or law.WIDTH != 25:  # step.c indexes the row by these offsets
+            raise RuntimeError(f"law.COLUMNS {law.COLUMNS} no longer match step.c's offsets {STEP_C_COLUMNS}")
         st = _State(**{a: getattr(self, a).ctypes.data for a in _ARRAYS},
                     **{s: getattr(self, s) for s in _SCALARS if s not in ("u", "s_dot", "ratio")},
                     u=0.0, s_dot=float(self.plan_sd[0]), ratio=1.0, k=0, i=0, width=law.WIDTH,
