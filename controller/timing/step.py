@@ -98,7 +98,7 @@ class PathStep:
         self.reference, self.feed, self.finish = calls
 
     def _native(self, lib: ctypes.CDLL) -> tuple[Callable[[], None], Callable[[], None], Callable[[], bool]]:
-        if law.COLUMNS != STEP_C_COLUMNS or law.WIDTH != 25:  # step.c indexes the row by these offsets
+        if law.COLUMNS != STEP_C_COLUMNS:  # step.c indexes the row by these offsets (its width it is given)
             raise RuntimeError(f"law.COLUMNS {law.COLUMNS} no longer match step.c's offsets {STEP_C_COLUMNS}")
         st = _State(**{a: getattr(self, a).ctypes.data for a in _ARRAYS},
                     **{s: getattr(self, s) for s in _SCALARS if s not in ("u", "s_dot", "ratio")},
