@@ -18,7 +18,9 @@ polyline is exact, found in one of two ways:
   near the typical piece: long runs stay near-linear in their length.
 
 Orientation is done the same way on the quaternions (q and -q the same rotation): the tool's
-orientation against the nearest orientation anywhere on the path.
+orientation against the nearest orientation anywhere on the path. Only one of q and -q is
+measured where the other is certified to be no nearer (`_side`: all of the path on one side of
+the plane q.x = 0), which is every step of a path that turns by less than a half turn.
 """
 
 from __future__ import annotations
@@ -152,8 +154,33 @@ def rotation_deviation(quat: Array, path_quat: Array) -> Array:
     path *= signs[:, None]
     q = np.asarray(quat, float)
     chain = Polyline(path)
-    both = np.minimum(chain.distance(q), chain.distance(-q))
+    side = _side(q, path)
+    both = chain.distance(np.where(side[:, None] < 0.0, -q, q))
+    open_ = side == 0.0  # not certified: both signs measured
+    if open_.any():
+        both[open_] = np.minimum(both[open_], chain.distance(-q[open_]))
     # a chord c between unit quaternions spans the arc 2 asin(c/2), a rotation of twice that;
     # the nearest point on a chord lies inside the sphere, which only shortens c (by at most
     # the arc's sagitta, 1e-7 for pieces of 1 mrad).
     return 4.0 * np.arcsin(np.clip(both / 2.0, 0.0, 1.0))
+
+
+def _side(q: Array, path: Array, margin: float = 1e-9) -> Array:
+    """(N,) +1 where the chain through path (M, 4) is nowhere nearer to -q than to q (rows of
+    q (N, 4)), -1 where nowhere nearer to q than to -q, 0 where that is not certified.
+
+    Every point p of the chain is a convex combination of its vertices, and |q + p|^2 =
+    |q - p|^2 + 4 q.p: where q.v >= 0 at every vertex v, -q is nowhere nearer than q. The
+    vertices are taken in runs of K consecutive ones, each in a ball (centre c, radius r), and
+    q.v >= q.c - |q| r on it: the sign is certified with (N, M / K) products, not (N, M). The
+    margin keeps a rounding error of q.c off the certificate."""
+    m = len(path)
+    k = max(8, int(np.ceil(np.sqrt(m))))
+    runs = -(-m // k)
+    v = path[np.minimum(np.arange(runs * k), m - 1)].reshape(runs, k, -1)
+    centre = 0.5 * (v.min(axis=1) + v.max(axis=1))
+    radius = np.sqrt(((v - centre[:, None]) ** 2).sum(axis=2).max(axis=1))
+    qc = q @ centre.T
+    slack = np.linalg.norm(q, axis=1, keepdims=True) * radius + margin
+    return np.where((qc - slack).min(axis=1, initial=np.inf) >= 0.0, 1.0,
+                    np.where((qc + slack).max(axis=1, initial=-np.inf) <= 0.0, -1.0, 0.0))

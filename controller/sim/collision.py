@@ -288,19 +288,32 @@ class Distances:
         dist = np.full((n, P), np.nan)
         m, d = self.m, self.d
         xpos, xmat = np.empty((n, m.ngeom, 3)), np.empty((n, m.ngeom, 9))
-        kin = mujoco.mj_kinematics
+        qpos, geom_xpos, geom_xmat, kin = d.qpos, d.geom_xpos, d.geom_xmat, mujoco.mj_kinematics  # views, looked up once
         for k in range(n):
-            d.qpos[:6] = q[k]
+            qpos[:6] = q[k]
             kin(m, d)
-            xpos[k], xmat[k] = d.geom_xpos, d.geom_xmat
-        zaxis = xmat[:, :, 2::3]  # column 2 of each row-major rotation
+            xpos[k] = geom_xpos
+            xmat[k] = geom_xmat
+        zaxis = np.ascontiguousarray(xmat[:, :, 2::3])  # column 2 of each row-major rotation; gathers from it are 2x faster
         lo, hi = self.bounds(xpos, zaxis)
         self._box_bounds(xpos, xmat, lo, hi)
-        # A pair whose lower bound exceeds the step's smallest upper bound is neither the nearest
-        # nor in contact: only the others are measured (about 5 of the 33 on the bundled runs).
-        cand = (lo <= hi.min(axis=1, keepdims=True)) | (lo < 0.0)
+        # A pair whose lower bound exceeds a distance known at the step is neither the nearest
+        # nor in contact: only the others are measured. That distance is the smaller of the
+        # step's smallest upper bound and the exact distance of a seed, the closed-form pair
+        # with the smallest lower bound (most often the nearest): the upper bounds of two links
+        # are loose by their half-lengths, and the seed leaves about 1.5 pairs a step to measure
+        # where the upper bounds alone left 5.5 (circle). The nearest pair and every pair in
+        # contact are measured either way, so the clearance and the contacts are the same.
         closed = self.closed
-        steps, cols = np.nonzero(cand & closed)
+        exact_cols = np.flatnonzero(closed)
+        if len(exact_cols):
+            rows = np.arange(n)
+            seed = exact_cols[np.argmin(lo[:, exact_cols], axis=1)]
+            seed_d = np.minimum(self.closed_form(xpos, zaxis, rows, seed), REPORT_RANGE)
+            dist[rows, seed] = seed_d
+            lo[rows, seed] = hi[rows, seed] = seed_d
+        cand = (lo <= hi.min(axis=1, keepdims=True)) | (lo < 0.0)
+        steps, cols = np.nonzero(cand & closed & np.isnan(dist))
         if len(steps):
             exact = np.minimum(self.closed_form(xpos, zaxis, steps, cols), REPORT_RANGE)
             dist[steps, cols] = exact
