@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 
+import controller
 from controller import scenario
 from controller.sim import after_run, collision, loop, verdicts
 from controller.sim.setup import Setup
@@ -94,6 +95,7 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=9)
     ap.add_argument("--cli-reps", type=int, default=7)
     a = ap.parse_args()
+    print(f"controller from {Path(controller.__file__).parent}, load average {os.getloadavg()[0]:.1f}")
     for name in SCENARIOS:
         bench_scenario(name, a.reps)
     bench_cli(a.cli_reps)
