@@ -11,7 +11,8 @@ smallest signed distance over the checked pairs, negative in penetration) and, p
 stretches where it was in contact (distance < 0). Only the pairs that can matter are measured
 exactly: each pair's distance is bounded from the geoms' centres (bounding and inscribed
 spheres, tightened for capsules against other shapes and for boxes), and at each step only pairs
-whose lower bound is below the smallest upper bound, or below zero, are measured (closed forms
+whose lower bound is below the smallest upper bound or a seed pair's exact distance, or below
+zero, are measured (closed forms
 for capsules and spheres, mj_geomDistance for the rest); the minimum is still exact. Distances
 are measured up to REPORT_RANGE: beyond it a pair is reported at REPORT_RANGE.
 """
@@ -301,9 +302,9 @@ class Distances:
         # nor in contact: only the others are measured. That distance is the smaller of the
         # step's smallest upper bound and the exact distance of a seed, the closed-form pair
         # with the smallest lower bound (most often the nearest): the upper bounds of two links
-        # are loose by their half-lengths, and the seed leaves about 1.5 pairs a step to measure
-        # where the upper bounds alone left 5.5 (circle). The nearest pair and every pair in
-        # contact are measured either way, so the clearance and the contacts are the same.
+        # are loose by their half-lengths, and the seed leaves far fewer pairs to measure. The
+        # nearest pair and every pair in contact are measured either way, so the clearance and
+        # the contacts are the same as with the upper bounds alone.
         closed = self.closed
         exact_cols = np.flatnonzero(closed)
         if len(exact_cols):
