@@ -146,6 +146,7 @@ def test_acceleration_limiting_keeps_the_direction_of_the_change():
         want = RNG.uniform(-np.pi, np.pi, 6) * RNG.choice([0.001, 0.1, 1.0])
         r.qdot[:] = want
         safety.limit_change(r)
+        safety.remember(r.qdot)
         d_want, d_got = want - prev, r.qdot - prev
         ratio = np.max(np.abs(d_want) / (a * dt))
         if ratio <= 1.0:

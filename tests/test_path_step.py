@@ -25,7 +25,7 @@ def _plan(rng: np.random.Generator, n: int = 200) -> law.Plan:
 
 
 def _bound(plan: law.Plan, amax: np.ndarray | None) -> tuple[path_step.PathStep, dict[str, np.ndarray]]:
-    arrays = {"q": np.zeros(6), "J": np.zeros((6, 6)), "v": np.zeros(6), "e": np.zeros(6), "qdot": np.zeros(6)}
+    arrays = {"q": np.zeros(6), "e": np.zeros(6), "qdot": np.zeros(6)}
     step = path_step.PathStep(plan, np.full(6, np.pi), amax, 10.0, plan.dt, **arrays)
     return step, arrays
 
@@ -51,6 +51,6 @@ def test_s_dot_stays_in_range_and_changes_by_at_most_s_ddot_max_dt():
 
 def test_arrays_the_step_cannot_bind_are_refused():
     plan = _plan(np.random.default_rng(0))
-    with pytest.raises(ValueError, match="J must be a C-contiguous float64 array"):
-        path_step.PathStep(plan, np.full(6, np.pi), None, 10.0, plan.dt, q=np.zeros(6), J=np.zeros((6, 6)).T,
-                           v=np.zeros(6), e=np.zeros(6), qdot=np.zeros(6))
+    with pytest.raises(ValueError, match="q must be a C-contiguous float64 array"):
+        path_step.PathStep(plan, np.full(6, np.pi), None, 10.0, plan.dt, q=np.zeros((2, 6)).T[0], e=np.zeros(6),
+                           qdot=np.zeros(6))

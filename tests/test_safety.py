@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from controller.solvers.base import Context, JointLimits, SolverResult, Status
+from controller.solvers.dls import DLS, DLSParams
 from controller.solvers.linalg import SVD
 from controller.solvers.safety import Safety, SafetyParams
 
@@ -263,8 +264,7 @@ def test_at_the_limit_nothing_changes_and_just_past_it_the_cap_applies() -> None
 
 def test_the_acceleration_window_keeps_the_direction_of_the_change() -> None:
     """d = qdot - qdot_prev; past the window a_max dt the change is divided by
-    max_i |d_i| / (a_max_i dt), status ACCEL; within it the command is passed bit for bit.
-    Every command is remembered as the next prev."""
+    max_i |d_i| / (a_max_i dt), status ACCEL; within it the command is passed bit for bit."""
     safety = Safety(SafetyParams(), context(acceleration=ACC), np.ones(6))
     window = ACC * DT
     rng = np.random.default_rng(RNG_SEED)
@@ -273,6 +273,7 @@ def test_the_acceleration_window_keeps_the_direction_of_the_change() -> None:
         want = prev + rng.uniform(-1, 1, 6) * window * rng.choice([0.5, 1.5, 20.0])
         r = SolverResult(qdot=want.copy())
         safety.limit_change(r)
+        safety.remember(r.qdot)
         d_want, d_got = want - prev, r.qdot - prev
         ratio = np.abs(d_want / window).max()
         if ratio > 1.0:
@@ -306,6 +307,7 @@ def test_from_rest_the_window_holds_to_the_bit_under_rounding() -> None:
         over[-1] += bool(np.any(plain < -window))
         r = SolverResult(qdot=want.copy())
         safety.limit_change(r)
+        safety.remember(r.qdot)
         assert np.all(np.abs(r.qdot) <= window) and r.status == Status.ACCEL
         np.testing.assert_allclose(r.qdot, plain, rtol=0, atol=4e-16 * window.max())
     assert over[1] and over[-1]
@@ -321,6 +323,7 @@ def test_at_the_window_nothing_changes_and_just_past_it_the_window_applies() -> 
         at[(j + 1) % 6] = -0.5 * window[(j + 1) % 6]
         r = SolverResult(qdot=at.copy())
         safety.limit_change(r)
+        safety.remember(r.qdot)
         np.testing.assert_array_equal(r.qdot, at)
         assert r.status == Status.OK
         fresh = Safety(SafetyParams(), context(acceleration=ACC), np.ones(6))
@@ -345,5 +348,42 @@ def test_without_acceleration_limits_and_for_nan_the_window_passes_the_command()
         nan = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])
         r = SolverResult(qdot=nan.copy())
         safety.limit_change(r)
+        safety.remember(r.qdot)
         np.testing.assert_array_equal(r.qdot, nan)
         assert r.status == Status.OK
+
+
+def test_after_a_position_clip_the_next_window_is_about_the_command_sent() -> None:
+    """dls with acceleration and position limits, joint 0 driven into its limit and back: every
+    step's change from the command actually returned the step before is within a_max dt, except
+    on the steps the position box clipped (the position wins there, as in qp), and when the twist
+    turns away from the limit, joint 0 reverses within |qdot_0| / (a_max dt) + 1 steps of the
+    command sent at the turn. With the window centred on the command before the clip (2 rad/s
+    into the limit while the box sent less), it would take some 77 steps (2 / (a_max dt))."""
+
+    limits = JointLimits(np.array([-0.3, -6.0, -6.0, -6.0, -6.0, -6.0]), np.array([0.3, 6.0, 6.0, 6.0, 6.0, 6.0]),
+                         np.full(6, 3.0), ACC)
+    solver = DLS(DLSParams(damping=0.02), Context(limits, DT))
+    window = ACC * DT
+    rng = np.random.default_rng(RNG_SEED)
+    q = np.array([0.0, -1.0, 1.2, -1.5, -1.3, 0.2])
+    prev, clipped, left = np.zeros(6), 0, []
+    turned_at, sign, allowed = -1, 1.0, []
+    for k in range(1500):
+        if k and k % 250 == 0:
+            turned_at, sign = k, -sign
+            allowed.append(int(np.ceil(abs(prev[0]) / window[0])) + 1)
+        J = jacobian_explicit(q)
+        v = J[:, 0] * 2.0 * sign + rng.normal(0.0, 0.02, 6)  # joint 0's own motion, past the limit
+        r = solver.solve(J, v, q)
+        if r.status == Status.LIMITED:
+            clipped += 1
+        else:
+            assert (np.abs(r.qdot - prev) / window).max() <= 1 + 1e-9, k
+        if turned_at >= 0 and r.qdot[0] * sign > 0:  # moving away from the limit it was at
+            left.append(k - turned_at)
+            turned_at = -1
+        prev = r.qdot.copy()
+        q = q + r.qdot * DT
+    assert clipped > 50  # the limit was reached every time
+    assert len(left) == 5 and all(n <= a for n, a in zip(left, allowed)), (left, allowed)

@@ -85,14 +85,16 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     lead: Any = None
     if plan is not None:
         servo = None if robot is not None else path_step.Servo(m, d, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
-        pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl, J=J,
-                                   v=law.v, e=law.e, qdot=qdot, servo=servo,
+        pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl,
+                                   e=law.e, qdot=qdot, servo=servo,
                                    solver_keeps_limits=bool(getattr(st.solver, "keeps_speed_and_acceleration", False)))
         reference, feed, finish_step = pstep.reference, pstep.feed, pstep.finish
         ref_p, ref_q, ref_v = pstep.ref_p, pstep.ref_q, pstep.ref_v
         out.u, out.s_dot = pstep.u_log, pstep.sd_log
         lead = pstep.lead if servo is not None else None
-    add = mujoco.mju_add
+    add, minimum, maximum = np.add, np.minimum, np.maximum
+    vmax = np.asarray(st.limits.velocity, float)
+    neg_vmax = -vmax
     done = False  # path timing: the path's end reached
     n = 0
     rows_at = rows_every if on_rows is not None and rows_every > 0 else -1  # -1: never
@@ -134,8 +136,10 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
             if robot is None:
                 if lead is None:
                     copyto(ctrl, qdot)
-                else:  # path timing: the servo's lead on top of the command
-                    add(ctrl, qdot, lead)
+                else:  # path timing: the servo's lead on top of the command, within the speed limits
+                    add(qdot, lead, out=ctrl)
+                    minimum(ctrl, vmax, out=ctrl)
+                    maximum(ctrl, neg_vmax, out=ctrl)
                 step2(m, d)
                 for _ in more:
                     mj_step(m, d)

@@ -112,9 +112,10 @@ class ClosedForm:
             # last command may approach an obstacle faster than the damper allows
             if self._limit is not None and self._limit.active and slow_approach(self._G, self._h, r.qdot):
                 r.status = Status.RELAXED
-                safety.prev[:] = r.qdot
         if safety.position:
             safety.keep_position(q, r)
+        if safety.accel:  # the next window is about the command sent, position clip included
+            safety.remember(r.qdot)
         return r
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:

@@ -77,8 +77,9 @@ class DLS(ClosedForm):
     def __init__(self, params: DLSParams, context: Context) -> None:
         super().__init__(params, context)
         self.lam = params.damping
-        self._solve = DampedSolve()
+        self._lam2 = self.lam * self.lam
+        self._kernel = DampedSolve().kernel
         self.result.set_damping(self.lam)  # constant: recorded once, not per step
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
-        self._solve(Jw, vw, self.lam, r.qdot)
+        self._kernel(Jw, vw, self._lam2, r.qdot)

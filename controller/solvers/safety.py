@@ -52,6 +52,7 @@ speed limit) the box cannot bind and is not computed. Status LIMITED.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -179,13 +180,18 @@ class Safety:
         subtract, maximum, minimum, sqrt, multiply, clip, norm = (np.subtract, np.maximum, np.minimum, np.sqrt, np.multiply,
                                                                  np.clip, mujoco.mju_norm)
 
-        vlist = self.vmax.tolist()
+        vlist, neg_vlist = self.vmax.tolist(), (-self.vmax).tolist()
+        lt, le = operator.lt, operator.le  # map() over them runs the six comparisons in C
 
         def keep_position(q: Array, r: SolverResult) -> None:
             qdot = r.qdot
-            if all(a < x < b for a, x, b in zip(safe_lo, q.tolist(), safe_hi)) and (
-                    norm(qdot) <= norm_ok or all(-v <= x <= v for v, x in zip(vlist, qdot.tolist()))):
-                return  # the box cannot bind (the common case)
+            ql = q.tolist()
+            if all(map(lt, safe_lo, ql)) and all(map(lt, ql, safe_hi)):
+                if norm(qdot) <= norm_ok:
+                    return  # the box cannot bind (the common case)
+                ql = qdot.tolist()
+                if all(map(le, neg_vlist, ql)) and all(map(le, ql, vlist)):
+                    return
             subtract(lo, q, out=l)  # <= 0 inside: -distance to the lower limit
             subtract(hi, q, out=u)  # >= 0 inside
             if brake_a is not None:
@@ -210,12 +216,17 @@ class Safety:
 
         return keep_position
 
+    def remember(self, qdot: Array) -> None:
+        """Keep qdot (6,) [rad/s], the command sent, as the centre of the next acceleration window."""
+        np.copyto(self.prev, qdot)
+
     def _bind_limit_change(self) -> Callable[[SolverResult], None]:
-        """`limit_change(r)`: scale the change of r.qdot since the last command to the
-        acceleration limits, keeping its direction (see the module docstring); remembers r.qdot
-        as the last command. A closure over its arrays: it runs every step."""
+        """`limit_change(r)`: scale the change of r.qdot since the last command (`prev`, which
+        the solver sets to the command it returns, after every later step) to the acceleration
+        limits, keeping its direction (see the module docstring). A closure over its arrays: it
+        runs every step."""
         d, prev, t, da, neg_da, ok = self._d, self.prev, self._t, self._da, self._neg_da, self._da_norm_ok
-        subtract, divide, add, clip, copyto, norm, ACCEL = np.subtract, np.divide, np.add, np.clip, np.copyto, mujoco.mju_norm, Status.ACCEL
+        subtract, divide, add, clip, norm, ACCEL = np.subtract, np.divide, np.add, np.clip, mujoco.mju_norm, Status.ACCEL
 
         def limit_change(r: SolverResult) -> None:
             qdot = r.qdot
@@ -227,6 +238,5 @@ class Safety:
                     clip(d, neg_da, da, out=d)  # rounding: the window holds exactly
                     add(prev, d, out=qdot)
                     r.status = ACCEL
-            copyto(prev, qdot)
 
         return limit_change

@@ -73,8 +73,8 @@ class PathStep:
     """The per-step state of path timing for one run: plan `plan`, speed limits vmax (6,)
     [rad/s], acceleration limits amax (6,) [rad/s^2] or None, position gain kq [1/s] of the
     joint-space feedback, control period dt [s]; bound to the arrays it reads and writes every
-    step: q (6,) [rad] the measured joints, J (6, 6) the tool Jacobian, v (6,) and e (6,) the
-    law's twist and error, qdot (6,) the solver's result (guarded in place).
+    step: q (6,) [rad] the measured joints, e (6,) the law's error, qdot (6,) the solver's
+    result (guarded in place).
 
     servo: a `Servo` for the lead, the servo's model inverted: a velocity servo
     M qdd + c(q, qd) = kv (ctrl - qd) - D qd (gravity compensated by the model's gravcomp, c
@@ -84,14 +84,15 @@ class PathStep:
         lead = (M(q) qdd_plan + D qd_plan + c(q, qd)) / kv,
 
     qdd_plan the planned joint acceleration over the next step, (q'(s') s_dot' - q'(s) s_dot) / dt;
-    zero where nothing is planned, and never more than the speed limits leave. Without it the
+    zero where nothing is planned. The actuators get qdot + lead clipped to the speed limits
+    (the loop clips: the limit does not give way). Without it the
     servo trails the planned speed by M qdd / kv (up to 0.025 rad/s, 0.46 mm off the path on
     wrist_singularity); with it, 0.06 mm (docs/path-timing.md).
 
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
-    def __init__(self, plan: law.Plan, vmax: Array, amax: Array | None, kq: float, dt: float, *, q: Array, J: Array,
-                 v: Array, e: Array, qdot: Array, servo: Servo | None = None,
+    def __init__(self, plan: law.Plan, vmax: Array, amax: Array | None, kq: float, dt: float, *, q: Array,
+                 e: Array, qdot: Array, servo: Servo | None = None,
                  solver_keeps_limits: bool = False) -> None:
         self.table, self.slope = plan.table, plan.slope
         self.plan_sd, self.plan_feed = plan.s_dot, plan.feed
@@ -109,7 +110,7 @@ class PathStep:
         self.ref_p, self.ref_q, self.ref_v = (self.ref[slice(*c[k])] for k in ("p", "quat_conj", "twist"))
         self.jref = np.zeros(12)  # [q'(s) | q(s)] from the plan's samples
         self.ref_qp, self.ref_joints = self.jref[:6], self.jref[6:]
-        self.q, self.J, self.v, self.e, self.qdot = q, J, v, e, qdot
+        self.q, self.e, self.qdot = q, e, qdot
         self.qff, self.qfb, self.prev, self.d = (np.zeros(6) for _ in range(4))
         self.lead = np.zeros(6)
         self.servo = servo
@@ -129,7 +130,7 @@ class PathStep:
         # a feasible scripted timing needs no guard, nor a solver that keeps the speed and
         # acceleration limits on the total (prior included) itself
         self.guarded = not plan.feasible_at_nominal and not solver_keeps_limits
-        for a in ("table", "slope", "plan_sd", "plan_feed", "q", "J", "v", "e", "qdot"):
+        for a in ("table", "slope", "plan_sd", "plan_feed", "q", "e", "qdot"):
             x = getattr(self, a)
             if x.dtype != np.float64 or not x.flags.c_contiguous:
                 raise ValueError(f"{a} must be a C-contiguous float64 array")
@@ -143,7 +144,7 @@ class PathStep:
         qff, qfb, prev, d, t = self.qff, self.qfb, self.prev, self.d, np.zeros(6)
         inv_v, inv_da, v_ok, a_ok, accel, guarded = self.inv_v, self.inv_da, self.v_ok, self.a_ok, self.accel, self.guarded
         u_log, sd_log, u_end, kq, dt = self.u_log, self.sd_log, self.u_end, self.kq, self.dt
-        lag_p, lag_r, sd_min, dsd = self.lag_p, self.lag_r, self.sd_min, self.dsd
+        lag_p2, lag_r2, sd_min, dsd = self.lag_p ** 2, self.lag_r ** 2, self.sd_min, self.dsd
         pu = self.prof_u.tolist()
         dpu = np.diff(self.prof_u)
         step_u = np.where(dpu > 0, dpu, 1.0)
@@ -159,14 +160,14 @@ class PathStep:
         last_p = len(pu) - 1
         limit_status = LIMIT_STATUSES
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
-        add_scl, add_to, add_to_scl, dot = mujoco.mju_addScl, mujoco.mju_addTo, mujoco.mju_addToScl, mujoco.mju_dot
-        ref_vp, e_cross = self.ref_v[:3], np.zeros(3)
+        add_scl, add_to, dot = mujoco.mju_addScl, mujoco.mju_addTo, mujoco.mju_dot
+        ref_vp = self.ref_v[:3]
         rate, nxt = np.zeros(6), np.zeros(12)  # the planned rate q'(s) s_dot; the next step's [q' | q]
         nxt_qp = nxt[:6]
-        lead, vmax, srv = self.lead, self.vmax, self.servo
+        lead, srv = self.lead, self.servo
         if srv is not None:
             m_, d_, kv_inv, damp = srv.m, srv.d, 1.0 / np.asarray(srv.kv, float), np.asarray(srv.damping, float)
-            qdd, mqdd, room = np.zeros(6), np.zeros(6), np.zeros(6)
+            qdd, mqdd = np.zeros(6), np.zeros(6)
             mul_m = mujoco.mj_mulM
             bias, gcomp = d_.qfrc_bias[:6], d_.qfrc_gravcomp[:6]
         s = _Scalars(s_dot=float(plan_sd[0]))
@@ -188,8 +189,7 @@ class PathStep:
                 return None
             sub(qfb, ref_joints, q)
             scl(rate, ref_qp, s.s_dot)
-            copy(qff, rate)
-            add_to_scl(qff, qfb, kq)
+            add_scl(qff, rate, qfb, kq)
             return qff
 
         def guard() -> float:
@@ -223,24 +223,24 @@ class PathStep:
             target = sqrt(max(psd2[j] + (u - pu[j]) * pslope[j], 0.0))
             if fed:
                 # the position error across the path (behind or ahead along it is timing, which
-                # the feedback catches up; across it the arm is leaving the path)
-                vt2 = dot(ref_vp, ref_vp)
+                # the feedback catches up; across it the arm is leaving the path), squared:
+                # |e_cross|^2 = |e_p|^2 - (e_p . v)^2 / |v|^2
+                vt2, ep2 = dot(ref_vp, ref_vp), dot(e_p, e_p)
                 if vt2 > 1e-12:
-                    copy(e_cross, e_p)
-                    add_to_scl(e_cross, ref_vp, -dot(e_p, ref_vp) / vt2)
-                    lag = max(norm(e_cross) * lag_p, norm(e_r) * lag_r)
-                else:
-                    lag = max(norm(e_p) * lag_p, norm(e_r) * lag_r)
-                if lag > 1.0:
-                    target /= lag
+                    ev = dot(e_p, ref_vp)
+                    ep2 = max(ep2 - ev * ev / vt2, 0.0)
+                lag2 = max(ep2 * lag_p2, dot(e_r, e_r) * lag_r2)
+                if lag2 > 1.0:
+                    target /= sqrt(lag2)
                 if s.ratio > 1.0:
                     target = min(target, sd / s.ratio)
                 # the fraction of the planned rate the command carries where a limit bound
-                r2 = dot(rate, rate)
-                if (s.ratio > 1.0 or status in limit_status) and r2 > PROGRESS_SPEED * PROGRESS_SPEED:
-                    progress = dot(qdot, rate) / r2
-                    if progress < PROGRESS_MIN:
-                        target = min(target, sd * max(progress, 0.0))
+                if s.ratio > 1.0 or status in limit_status:
+                    r2 = dot(rate, rate)
+                    if r2 > PROGRESS_SPEED * PROGRESS_SPEED:
+                        progress = dot(qdot, rate) / r2
+                        if progress < PROGRESS_MIN:
+                            target = min(target, sd * max(progress, 0.0))
             target = max(target, sd_min)
             s.s_dot = sd_next = min(max(target, sd - dsd), sd + dsd, 1.0)
             s.u = u_next = min(u + sd_next, u_end)
@@ -258,12 +258,6 @@ class PathStep:
                     add_to(mqdd, bias)
                     sub(mqdd, mqdd, gcomp)
                     mul(mqdd, kv_inv, out=lead)
-                    # qdot + lead within the speed limits: the limit does not give way
-                    sub(room, vmax, qdot)
-                    np.minimum(lead, room, out=lead)
-                    add(room, vmax, qdot)
-                    scl(room, room, -1.0)
-                    np.maximum(lead, room, out=lead)
                 else:
                     lead[:] = 0.0
             return False
