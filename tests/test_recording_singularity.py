@@ -329,12 +329,10 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def test_live_viewing_flags_and_the_web_viewer(files, tmp_path, capsys):
+def test_live_viewing_flags(files, tmp_path, capsys):
     """Rerun's script flags where rrc has them (--connect with --url, --serve, --save), and what
     they need; a run streamed to a viewer (here a gRPC server standing in for one) still writes
-    the whole file; --serve's web viewer answers HTTP and keeps the run's stream open."""
-    import urllib.request
-
+    the whole file (--serve's own viewer: tests/test_cli.py)."""
     import rerun as rr
 
     from controller.recording import arrow
@@ -361,17 +359,6 @@ def test_live_viewing_flags_and_the_web_viewer(files, tmp_path, capsys):
         np.testing.assert_array_equal(a.values["joints/position"], b.values["joints/position"])
     finally:
         viewer.disconnect()
-    web = _free_port()
-    served = arrow.Served(web_port=web, grpc_port=_free_port())
-    assert served.web_url.startswith(f"http://localhost:{web}/?url=rerun+http://")
-    scn = scenario.load("wrist_singularity", dict(SHORT))
-    rec = recording.Recorder.begin(tmp_path / "served.rrd", background=False, live=served)
-    info, buf = sim.run(scn, **rec.live_hook(scn.controller.control_rate_hz, True))
-    kept = len(arrow._SERVED)
-    rec.finish(info, buf, metrics.summary(info, buf))
-    assert len(arrow._SERVED) == kept + 1  # still serving the run after it
-    with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=20) as resp:
-        assert resp.status == 200 and b"<html" in resp.read(4096).lower()
 
 
 def test_condition_and_factors_read_back_equal_the_run(files):

@@ -13,7 +13,7 @@ chunks `send_columns` and `log` would have written.
 The Arrow type and descriptor of each kind of component are taken once from Rerun's own
 archetype classes (`_templates`), so they follow the SDK rather than being spelled out here.
 The rest of Rerun's API that rrc uses is here too: the streams to a file and to a live viewer
-(`Stream`, `Live`, a web viewer served from here: `Served`), and reading a file's chunks back. With
+(`Stream`, `Live`), and reading a file's chunks back. With
 `scene.py` (archetypes and the blueprint), the only module that a Rerun upgrade touches.
 """
 
@@ -224,50 +224,16 @@ DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"  # where `rerun` (and r
 
 
 class Live:
-    """A viewer that a recording is also streamed to: `spawn` one here, or `connect` to one at
-    `url` (Rerun's own `--connect` / `--url` conventions). `keep_open`: the stream to it stays
-    open after the run (a viewer served from this process)."""
+    """A viewer at `url` that a recording is also streamed to (Rerun's `--connect` / `--url`
+    conventions; the CLI starts the viewer itself: cli/viewer.py)."""
 
-    keep_open = False
-
-    def __init__(self, url: str = DEFAULT_VIEWER_URL, spawn: bool = False) -> None:
-        self.url, self.spawn = url, spawn
+    def __init__(self, url: str = DEFAULT_VIEWER_URL) -> None:
+        self.url = url
 
     def sink(self) -> Any:
         import rerun as rr
 
-        if self.spawn:
-            rr.spawn(connect=False, hide_welcome_screen=True)
         return rr.GrpcSink(self.url)
-
-
-class Served(Live):
-    """A web viewer served from this process (Rerun's `--serve`): a gRPC server that keeps what
-    the run sends it, for every viewer that connects (also later), and the web viewer's files
-    over HTTP on `web_port`, pointed at it (`web_url`). Started here, before the run; it lives
-    as long as the process."""
-
-    keep_open = True
-
-    def __init__(self, web_port: int = 9090, grpc_port: int = 9876) -> None:
-        import rerun as rr
-
-        self.server = rr.RelayServerSink(port=grpc_port)
-        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=self.server.uri)
-        super().__init__(self.server.uri)
-        self.web_url = f"http://localhost:{web_port}/?url={self.server.uri}"
-
-    def sink(self) -> Any:
-        return self.server
-
-
-def keep(stream: Stream) -> None:
-    """Keep `stream` (to a `Served` viewer) open until the process ends: flushed, never closed."""
-    stream.flush()
-    _SERVED.append(stream)
-
-
-_SERVED: list[Stream] = []
 
 
 class Stream:

@@ -202,10 +202,7 @@ class Recorder:
             out.close()
             self._stream = None
             if live is not None:
-                if getattr(self.live, "keep_open", False):
-                    arrow.keep(live)  # a viewer served from here: it keeps serving the run
-                else:
-                    live.close()
+                live.close()
                 self._live_stream = None
             _rename(self.tmp, self.path)
         finally:
