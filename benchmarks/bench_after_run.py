@@ -2,8 +2,9 @@
 
     python benchmarks/bench_after_run.py              # about half a minute
     python benchmarks/bench_after_run.py --reps 5 --cli-reps 3
+    python benchmarks/bench_after_run.py --against main --reps 7   # before / after, one run
 
-For circle and wrist_singularity (their own solvers), the steps run once; then each part of
+For circle, wrist_singularity and tool_frame (their own solvers), the steps run once; then each part of
 `finish` runs `--reps` times, the parts round-robin (one repetition of each in turn, so a change
 of load on the machine touches them all alike): the distance to the path (position and
 orientation), the measures of J (singular values and factors), the collision sweep (a new
@@ -11,6 +12,11 @@ orientation), the measures of J (singular values and factors), the collision swe
 `finish` on a fresh copy of the buffers. Figures: the median [ms] and the first repetition's
 (what a single `rrc run` pays). Last, the wall time of `rrc run circle --no-record` in a
 subprocess (median of `--cli-reps`, the interpreter's start and imports included).
+
+`--against REF` compares REF's tree (from `git archive`) with this one in the same run: each of
+`--reps` rounds runs one worker process per tree, in turn (every part once on every scenario:
+the first-call figures) and `rrc run circle --no-record` once per tree; the ratio is the median
+over rounds of the round's this-tree / REF, so that a change of load touches both alike.
 """
 
 from __future__ import annotations
@@ -18,12 +24,16 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -35,7 +45,7 @@ from controller.sim import after_run, collision, loop, verdicts
 from controller.sim.setup import Setup
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ("circle", "wrist_singularity")
+SCENARIOS = ("circle", "wrist_singularity", "tool_frame")  # tool_frame: a turning tool
 
 
 def parts(st: Setup, done: after_run.Stepped, before: Setup) -> dict[str, Callable[[], object]]:
@@ -60,7 +70,8 @@ def parts(st: Setup, done: after_run.Stepped, before: Setup) -> dict[str, Callab
     }
 
 
-def bench_scenario(name: str, reps: int) -> None:
+def measure(name: str, reps: int) -> tuple[str, dict[str, list[float]]]:
+    """(a heading, each part's `reps` times [s]) on scenario `name`, the parts round-robin."""
     st = loop.prepare(scenario.load(name), None, None)
     done = loop.steps(st)
     before = dataclasses.replace(st, buf=copy.deepcopy(st.buf), info=copy.deepcopy(st.info))
@@ -72,33 +83,79 @@ def bench_scenario(name: str, reps: int) -> None:
             t0 = time.perf_counter()
             f()
             times[k].append(time.perf_counter() - t0)
-    print(f"\n{name}: {done.n} steps, path of {len(st.path_p)} samples, {len(collision.checked_pairs(st.arm.model))} pairs")
-    print(f"  {'part':<18}{'median [ms]':>12}{'first [ms]':>12}")
-    for k, ts in times.items():
-        print(f"  {k:<18}{np.median(ts) * 1e3:12.2f}{ts[0] * 1e3:12.2f}")
+    return f"{name}: {done.n} steps, path of {len(st.path_p)} samples, {len(collision.checked_pairs(st.arm.model))} pairs", times
 
 
-def bench_cli(reps: int) -> None:
-    args = [sys.executable, "-m", "controller", "run", "circle", "--no-record"]
+def cli_time(tree: Path) -> float:
+    """Wall time [s] of `rrc run circle --no-record` from `tree`'s controller, in a subprocess."""
     env = dict(os.environ, MUJOCO_GL="disable")
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        subprocess.run(args, check=True, capture_output=True, env=env, cwd=ROOT)  # this tree's controller
-        ts.append(time.perf_counter() - t0)
-    print(f"\nrrc run circle --no-record (subprocess): median {np.median(ts):.3f} s over {reps} "
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "controller", "run", "circle", "--no-record"], check=True,
+                   capture_output=True, env=env, cwd=tree)
+    return time.perf_counter() - t0
+
+
+def alone(reps: int, cli_reps: int) -> None:
+    for name in SCENARIOS:
+        head, times = measure(name, reps)
+        print(f"\n{head}\n  {'part':<18}{'median [ms]':>12}{'first [ms]':>12}")
+        for k, ts in times.items():
+            print(f"  {k:<18}{np.median(ts) * 1e3:12.2f}{ts[0] * 1e3:12.2f}")
+    ts = [cli_time(ROOT) for _ in range(cli_reps)]
+    print(f"\nrrc run circle --no-record (subprocess): median {np.median(ts):.3f} s over {cli_reps} "
           f"(min {min(ts):.3f}, max {max(ts):.3f})")
+
+
+def against(ref: str, rounds: int) -> None:
+    """`ref`'s tree (git archive) against this one: each round runs one worker process per tree
+    (every part once, on every scenario) and `rrc run circle --no-record` once per tree, in turn."""
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp)
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref], check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
+        shutil.copy(Path(__file__), old / "benchmarks" / Path(__file__).name)  # ref may predate this script
+        trees = {ref: old, "this tree": ROOT}
+        got: dict[str, list[dict[str, dict[str, list[float]]]]] = {k: [] for k in trees}
+        cli: dict[str, list[float]] = {k: [] for k in trees}
+        for _ in range(rounds):
+            for k, tree in trees.items():
+                out = subprocess.run([sys.executable, str(tree / "benchmarks" / Path(__file__).name), "--worker"],
+                                     check=True, capture_output=True, text=True, cwd=tree).stdout
+                got[k].append(json.loads(out.splitlines()[-1]))
+                cli[k].append(cli_time(tree))
+    a, b = trees
+    print(f"medians over {rounds} rounds [ms]; ratio: the median over rounds of this tree / {ref}")
+    for name in SCENARIOS:
+        print(f"\n{got[b][0][name]['head'][0]}\n  {'part':<18}{ref:>12}{'this tree':>12}{'ratio':>8}")
+        for part in got[b][0][name]:
+            if part == "head":
+                continue
+            x, y = (np.array([r[name][part][0] for r in got[k]]) for k in (a, b))
+            print(f"  {part:<18}{np.median(x) * 1e3:12.2f}{np.median(y) * 1e3:12.2f}{np.median(y / x):8.2f}")
+    x, y = np.array(cli[a]), np.array(cli[b])
+    print(f"\nrrc run circle --no-record (subprocess) [s]: {ref} {np.median(x):.3f}, this tree {np.median(y):.3f}, "
+          f"ratio {np.median(y / x):.2f}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=9)
     ap.add_argument("--cli-reps", type=int, default=7)
+    ap.add_argument("--against", metavar="REF", help="a git ref to compare with, round by round (--reps rounds)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one round, as JSON
     a = ap.parse_args()
+    if a.worker:
+        out: dict[str, Any] = {}
+        for name in SCENARIOS:
+            head, times = measure(name, 1)
+            out[name] = {"head": [head], **times}
+        print(json.dumps(out))
+        return
     print(f"controller from {Path(controller.__file__).parent}, load average {os.getloadavg()[0]:.1f}")
-    for name in SCENARIOS:
-        bench_scenario(name, a.reps)
-    bench_cli(a.cli_reps)
+    if a.against:
+        against(a.against, a.reps)
+    else:
+        alone(a.reps, a.cli_reps)
 
 
 if __name__ == "__main__":
