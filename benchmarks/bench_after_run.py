@@ -14,9 +14,11 @@ orientation), the measures of J (singular values and factors), the collision swe
 subprocess (median of `--cli-reps`, the interpreter's start and imports included).
 
 `--against REF` compares REF's tree (from `git archive`) with this one in the same run: each of
-`--reps` rounds runs one worker process per tree, in turn (every part once on every scenario:
-the first-call figures) and `rrc run circle --no-record` once per tree; the ratio is the median
-over rounds of the round's this-tree / REF, so that a change of load touches both alike.
+`--reps` rounds runs one worker process per tree, in turn (every part WORKER_REPS times on every
+scenario, its best kept) and `rrc run circle --no-record` once per tree, in the order A B, then
+B A, and so on; the figures are the
+medians over rounds, the ratio the median over rounds of the round's this-tree / REF, so that a
+change of load touches both alike.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from controller.sim import after_run, collision, loop, verdicts
 from controller.sim.setup import Setup
 
 ROOT = Path(__file__).resolve().parents[1]
+WORKER_REPS = 3  # each worker's figure is its best of these: the load on a shared machine only adds
 SCENARIOS = ("circle", "wrist_singularity", "tool_frame")  # tool_frame: a turning tool
 
 
@@ -108,7 +111,7 @@ def alone(reps: int, cli_reps: int) -> None:
 
 def against(ref: str, rounds: int) -> None:
     """`ref`'s tree (git archive) against this one: each round runs one worker process per tree
-    (every part once, on every scenario) and `rrc run circle --no-record` once per tree, in turn."""
+    (every part WORKER_REPS times on every scenario, its best kept) and `rrc run circle --no-record` once per tree, in turn."""
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp)
         archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref], check=True, capture_output=True).stdout
@@ -117,8 +120,8 @@ def against(ref: str, rounds: int) -> None:
         trees = {ref: old, "this tree": ROOT}
         got: dict[str, list[dict[str, dict[str, list[float]]]]] = {k: [] for k in trees}
         cli: dict[str, list[float]] = {k: [] for k in trees}
-        for _ in range(rounds):
-            for k, tree in trees.items():
+        for r in range(rounds):
+            for k, tree in list(trees.items())[::1 if r % 2 == 0 else -1]:  # ABBA: a drift of load cancels
                 out = subprocess.run([sys.executable, str(tree / "benchmarks" / Path(__file__).name), "--worker"],
                                      check=True, capture_output=True, text=True, cwd=tree).stdout
                 got[k].append(json.loads(out.splitlines()[-1]))
@@ -147,8 +150,8 @@ def main() -> None:
     if a.worker:
         out: dict[str, Any] = {}
         for name in SCENARIOS:
-            head, times = measure(name, 1)
-            out[name] = {"head": [head], **times}
+            head, times = measure(name, WORKER_REPS)
+            out[name] = {"head": [head], **{k: [min(v)] for k, v in times.items()}}
         print(json.dumps(out))
         return
     print(f"controller from {Path(controller.__file__).parent}, load average {os.getloadavg()[0]:.1f}")
