@@ -7,6 +7,7 @@ deviation's one-sign certificate against both signs measured over every piece.""
 from __future__ import annotations
 
 import functools
+import itertools
 from typing import Any
 
 import mujoco
@@ -164,3 +165,76 @@ def test_rotation_sign_certificate_takes_each_branch() -> None:
     long = matrix_to_quat(exp_so3(np.linspace(0.0, 3.0 * np.pi, 900)[:, None] * axis))
     long *= np.cumprod(np.where(np.concatenate([[1.0], np.einsum("ni,ni->n", long[1:], long[:-1])]) < 0.0, -1.0, 1.0))[:, None]
     assert deviation._side(matrix_to_quat(exp_so3(np.array([1.5 * np.pi]) * axis[None])), long)[0] == 0.0
+
+
+def test_reach_bounds_how_far_every_geom_point_moves() -> None:
+    """Distances._reach: between two configurations, no point within rbound of a geom's centre
+    (its centre, its capsule axis's ends, its box's corners, points on its bounding sphere)
+    moves farther than sum_j reach[g, j] |dq_j|; a geom fixed to the world has no reach. Both
+    poses from mj_kinematics; steps from 1 mrad to 0.3 rad per joint (the bound is first order
+    in the angles only through the straight line's integral, so it holds at any size)."""
+    m = Arm(scenario.load("table_reach").scene, obstacles=scenario.load("table_reach").obstacles).model
+    D = collision.Distances(m)
+    assert D.reach is not None
+    fixed = m.body_weldid[m.geom_bodyid] == 0
+    assert np.all(D.reach[fixed] == 0.0) and np.all(D.reach[~fixed].sum(axis=1) > 0.0)
+    rng = np.random.default_rng(5)
+    d = mujoco.MjData(m)
+    ratios = []
+    # random moves of every joint, and one joint at a time from the stretched arm (q = 0)
+    moves = [(rng.uniform(-np.pi, np.pi, 6), rng.uniform(-s, s, 6)) for s in (1e-3, 3e-2, 0.3) for _ in range(60)]
+    moves += [(np.zeros(6), 1e-4 * np.eye(6)[j]) for j in range(6)]
+    for qa, dq in moves:
+        qb = qa + dq
+        pts = []
+        for qq in (qa, qb):
+            d.qpos[:6] = qq
+            mujoco.mj_kinematics(m, d)
+            R = d.geom_xmat.reshape(-1, 3, 3)
+            local = np.concatenate([np.zeros((1, 3)), np.eye(3), -np.eye(3),
+                                    np.array(list(itertools.product((-1.0, 1.0), repeat=3))) / np.sqrt(3.0)])
+            pts.append(d.geom_xpos[:, None, :] + np.einsum("gij,kj->gki", R, local) * D.rbound[:, None, None])
+        moved = np.linalg.norm(pts[1] - pts[0], axis=2).max(axis=1)  # (ngeom,)
+        bound = D.reach @ np.abs(qb - qa)
+        assert np.all(moved <= bound + 1e-12), (qa, dq, np.max(moved - bound))
+        ratios.append((moved[bound > 0.0] / bound[bound > 0.0]).max())
+    # tight where it can be: a single joint turning the stretched arm moves some point by its bound
+    assert max(ratios) > 0.95
+
+
+@pytest.mark.parametrize("name", ["circle", "wrist_singularity", "table_reach", "self_collision", "tool_frame"])
+def test_sweep_with_motion_pruning_equals_the_sweep_without(name: str) -> None:
+    """Distances.needed leaves pairs out (their bounds uncomputed) only where they cannot be a
+    candidate: the sweep with it gives the same clearance and measures the same pairs, to the
+    bit, as the sweep that bounds every pair at every step (reach None)."""
+    scn, info, buf = _run(name)
+    m, q = _model(scn), buf.q[:buf.n]
+    fast, full = collision.Distances(m), collision.Distances(m)
+    full.reach = None
+    (c1, d1), (c2, d2) = fast.sweep(q), full.sweep(q)
+    np.testing.assert_array_equal(c1, c2)
+    np.testing.assert_array_equal(d1, d2)  # NaN where not measured, in both
+    d = mujoco.MjData(m)
+    xpos, xmat = np.empty((len(q), m.ngeom, 3)), np.empty((len(q), m.ngeom, 9))
+    for k, row in enumerate(q):
+        d.qpos[:6] = row
+        mujoco.mj_kinematics(m, d)
+        xpos[k], xmat[k] = d.geom_xpos, d.geom_xmat
+    kept = fast.needed(q, xpos, np.ascontiguousarray(xmat[:, :, 2::3]), xmat)
+    assert len(kept) < len(fast.pairs)  # some pairs were left out
+
+
+@pytest.mark.parametrize("speed", [1e-3, 1e-2, 0.1, 1.0])
+def test_motion_pruning_on_random_walks_equals_the_sweep_without(speed: float) -> None:
+    """Joint-space random walks of `speed` rad a step per joint (slow: pairs pruned; fast: the
+    motion bound keeps every pair), the table_reach scene (a box, the base, the floor): the
+    pruned sweep equals the full one to the bit."""
+    scn = scenario.load("table_reach")
+    m = _model(scn)
+    rng = np.random.default_rng(int(speed * 1e3))
+    q = np.cumsum(rng.uniform(-speed, speed, (400, 6)), axis=0) + _run("table_reach")[2].q[0]
+    fast, full = collision.Distances(m), collision.Distances(m)
+    full.reach = None
+    (c1, d1), (c2, d2) = fast.sweep(q), full.sweep(q)
+    np.testing.assert_array_equal(c1, c2)
+    np.testing.assert_array_equal(d1, d2)

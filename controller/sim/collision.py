@@ -32,6 +32,8 @@ COLLISION_GROUP = 4  # the model's collision geoms; visual geoms are group 2
 REPORT_RANGE = 1.0  # [m] distances above this are reported as this
 MERGE_GAP_S = 0.02  # [s] a contact broken for less than this (chatter as a link lifts off) is one contact
 SWEEP_BLOCK = 2048  # steps measured together by Distances.sweep
+STRIDE = 4  # steps: Distances.needed takes every pair's bounds at every STRIDE-th step
+MOTION_SLACK = 1e-9  # [m] added to the motion bound: the bounds' own rounding
 KINDS = ("box", "sphere", "capsule")
 SIZES = {"box": 3, "sphere": 1, "capsule": 2}  # MuJoCo's sizes: half-extents; radius; radius, half-length
 OBSTACLE_RGBA = (0.55, 0.42, 0.3, 1.0)
@@ -197,6 +199,7 @@ class Distances:
         self.size = m.geom_size.copy()
         self.half = np.where(kind == G.mjGEOM_CAPSULE, m.geom_size[:, 1], 0.0)
         self.radius = m.geom_size[:, 0].copy()
+        self.reach = _reach(m, self.rbound)
 
     def distance(self, g1: int, g2: int, fromto: Array | None = None) -> float:
         """Signed distance [m] of geoms g1, g2 at the current kinematics, up to REPORT_RANGE;
@@ -204,10 +207,12 @@ class Distances:
         return float(mujoco.mj_geomDistance(self.m, self.d, int(g1), int(g2), REPORT_RANGE,
                                             self._fromto if fromto is None else fromto))
 
-    def bounds(self, xpos: Array, zaxis: Array) -> tuple[Array, Array]:
-        """(lower, upper) bounds (N, P) [m] of every pair's distance, from the geoms' centres
-        xpos (N, ngeom, 3) [m] and local z axes zaxis (N, ngeom, 3) at N steps."""
-        p = self.pairs
+    def bounds(self, xpos: Array, zaxis: Array, cols: NDArray[np.intp] | None = None) -> tuple[Array, Array]:
+        """(lower, upper) bounds (N, C) [m] of the distances of pairs `cols` (C indices into
+        `pairs`; default all), from the geoms' centres xpos (N, ngeom, 3) [m] and local z axes
+        zaxis (N, ngeom, 3) at N steps."""
+        cols = np.arange(len(self.pairs)) if cols is None else cols
+        p, mixed = self.pairs[cols], self.mixed[cols]
         c1, c2 = xpos[:, p[:, 0]], xpos[:, p[:, 1]]
         diff = c2 - c1
         gap = np.sqrt(_dot(diff, diff))
@@ -216,26 +221,27 @@ class Distances:
             gap[:, plane] = _dot(diff[:, plane], zaxis[:, p[plane, 0]])
         lo = gap - self.rbound[p[:, 0]] - self.rbound[p[:, 1]]
         hi = gap - self.rin[p[:, 0]] - self.rin[p[:, 1]]
-        if self.mixed.any():
-            q = p[self.mixed]
+        if mixed.any():
+            q = p[mixed]
             first_round = self._round[q[:, 0]]
             rg = np.where(first_round, q[:, 0], q[:, 1])  # the round geom and the other
             og = np.where(first_round, q[:, 1], q[:, 0])
             ax = zaxis[:, rg] * self.half[rg][:, None]
             c, o = xpos[:, rg], xpos[:, og]
             axis_gap = segment_distance(c - ax, c + ax, o, o) - self.radius[rg]
-            lo[:, self.mixed] = axis_gap - self.rbound[og]
-            hi[:, self.mixed] = axis_gap - self.rin[og]
+            lo[:, mixed] = axis_gap - self.rbound[og]
+            hi[:, mixed] = axis_gap - self.rin[og]
         return lo, hi
 
-    def _box_bounds(self, xpos: Array, xmat: Array, lo: Array, hi: Array) -> None:
+    def _box_bounds(self, xpos: Array, xmat: Array, lo: Array, hi: Array, cols: NDArray[np.intp] | None = None) -> None:
         """Tighten, in place, the bounds of round geoms against boxes (a table is large: its
         bounding sphere says little): with e the distance from the round geom's centre to the
         box, the pair's distance lies in [e - half-length - r, e - r] (exact for a sphere)."""
-        js = np.flatnonzero(self.box_pairs)
+        cols = np.arange(len(self.pairs)) if cols is None else cols
+        js = np.flatnonzero(self.box_pairs[cols])  # columns of lo, hi
         if not len(js):
             return
-        q = self.pairs[js]
+        q = self.pairs[cols[js]]
         first_round = self._round[q[:, 0]]
         rg = np.where(first_round, q[:, 0], q[:, 1])
         bg = np.where(first_round, q[:, 1], q[:, 0])
@@ -247,6 +253,30 @@ class Distances:
         e = np.where(inside, -np.min(self.size[bg] - np.abs(local), axis=2), e)
         lo[:, js] = np.maximum(lo[:, js], e - self.half[rg] - self.radius[rg])
         hi[:, js] = np.minimum(hi[:, js], e - self.radius[rg])
+
+    def needed(self, q: Array, xpos: Array, zaxis: Array, xmat: Array) -> NDArray[np.intp]:
+        """The pairs (indices into `pairs`) that can be a candidate of `_sweep_block` (lower bound
+        below the step's smallest upper bound, or below zero) at some of the steps q (n, 6), with
+        the geoms' poses xpos, zaxis (n, ngeom, 3), xmat (n, ngeom, 9) there.
+
+        The bounds are taken at every STRIDE-th step only (a key step), and carried to the steps
+        after it, up to the next, by the most any point of the two geoms can have moved: |dp| <=
+        sum_j reach[g, j] |q_j - q_j(key)| (`_reach`). Each bound is a distance between points,
+        segments or a box of the two geoms, or a min or max of such, so it moves no more than
+        its geoms' points do. A pair whose lower bound, so lowered, stays above every pair's
+        upper bound so raised, and above zero, is no candidate anywhere in the stretch: its
+        bounds are not computed, and the candidates, so the measured distances, are the same."""
+        P = len(self.pairs)
+        if self.reach is None or len(q) <= STRIDE:
+            return np.arange(P)
+        key = np.arange(0, len(q), STRIDE)
+        lo, hi = self.bounds(xpos[key], zaxis[key])
+        self._box_bounds(xpos[key], xmat[key], lo, hi)
+        moved = np.maximum.reduceat(np.abs(q[:, :6] - np.repeat(q[key, :6], STRIDE, axis=0)[:len(q)]), key, axis=0)
+        delta = moved @ (self.reach[self.pairs[:, 0]] + self.reach[self.pairs[:, 1]]).T + MOTION_SLACK  # (keys, P)
+        low = lo - delta
+        can = (low <= (hi + delta).min(axis=1, keepdims=True)) | (low < 0.0)
+        return np.flatnonzero(can.any(axis=0))
 
     def closed_form(self, xpos: Array, zaxis: Array, steps: NDArray[np.intp], cols: NDArray[np.intp]) -> Array:
         """Distances (M,) [m] of closed-form pairs `cols` (indices into `pairs`) at `steps` (M,):
@@ -296,8 +326,11 @@ class Distances:
             xpos[k] = geom_xpos
             xmat[k] = geom_xmat
         zaxis = np.ascontiguousarray(xmat[:, :, 2::3])  # column 2 of each row-major rotation; gathers from it are 2x faster
-        lo, hi = self.bounds(xpos, zaxis)
-        self._box_bounds(xpos, xmat, lo, hi)
+        lo, hi = np.full((n, P), np.inf), np.full((n, P), np.inf)  # a pair left out: never a candidate
+        cols = self.needed(q, xpos, zaxis, xmat)
+        lo_c, hi_c = self.bounds(xpos, zaxis, cols)
+        self._box_bounds(xpos, xmat, lo_c, hi_c, cols)
+        lo[:, cols], hi[:, cols] = lo_c, hi_c
         # A pair whose lower bound exceeds a distance known at the step is neither the nearest
         # nor in contact: only the others are measured. That distance is the smaller of the
         # step's smallest upper bound and the exact distance of a seed, the closed-form pair
@@ -334,6 +367,43 @@ class Distances:
         measured = np.nan_to_num(dist, nan=np.inf).min(axis=1)
         np.minimum(clearance, measured, out=clearance)
         return clearance, dist
+
+
+def _reach(m: mujoco.MjModel, rbound: Array) -> Array | None:
+    """(ngeom, 6) [m]: reach[g, j] bounds, in every configuration, the distance from any point
+    within rbound[g] of geom g's centre to the axis of the hinge at qpos[j] (0 where the joint
+    does not move g). None (no bound) unless every joint is a hinge, at most one to a body,
+    and no plane moves.
+
+    Moving q along a straight line, such a point moves at |dp/ds| <= sum_j |dq_j| |p - a_j|,
+    a_j joint j's anchor. MuJoCo turns a body about its joint's anchor, at jnt_pos in the body
+    (the origin then at a - R jnt_pos), the body placed at body_pos and body_quat in its
+    parent: so the anchor of a body, seen from its parent's, is the fixed vector body_pos +
+    quat(body_quat) jnt_pos - jnt_pos(parent) in the parent's turning frame, and the geom's
+    centre the fixed geom_pos - jnt_pos in its body's. |p - a_j| is at most the sum of those
+    vectors' lengths from the geom up to joint j's body, plus rbound[g]."""
+    if any(m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt)) or np.any(m.body_jntnum > 1):
+        return None
+    planes = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    if any(m.body_weldid[m.geom_bodyid[g]] != 0 for g in planes):
+        return None
+
+    def anchor(b: int) -> Array:  # body b's joint anchor in its own frame (its origin without a joint)
+        return m.jnt_pos[m.body_jntadr[b]] if m.body_jntnum[b] else np.zeros(3)
+
+    reach = np.zeros((m.ngeom, 6))
+    for g in range(m.ngeom):
+        b = int(m.geom_bodyid[g])
+        below = float(np.linalg.norm(m.geom_pos[g] - anchor(b))) + float(rbound[g])  # from b's anchor to the point
+        while b:
+            if m.body_jntnum[b] and m.jnt_qposadr[m.body_jntadr[b]] < 6:
+                reach[g, int(m.jnt_qposadr[m.body_jntadr[b]])] = below
+            parent = int(m.body_parentid[b])
+            turned = np.empty(3)
+            mujoco.mju_rotVecQuat(turned, anchor(b), m.body_quat[b])
+            below += float(np.linalg.norm(m.body_pos[b] + turned - anchor(parent)))
+            b = parent
+    return reach
 
 
 def contacts(t: Array, dist: Array, labels: list[list[str]]) -> list[Contact]:
