@@ -12,9 +12,11 @@ stretches where it was in contact (distance < 0). Only the pairs that can matter
 exactly: each pair's distance is bounded from the geoms' centres (bounding and inscribed
 spheres, tightened for capsules against other shapes and for boxes), and at each step only pairs
 whose lower bound is below the smallest upper bound or a seed pair's exact distance, or below
-zero, are measured (closed forms
-for capsules and spheres, mj_geomDistance for the rest); the minimum is still exact. Distances
-are measured up to REPORT_RANGE: beyond it a pair is reported at REPORT_RANGE.
+zero, are measured (closed forms for capsules and spheres, mj_geomDistance for the rest); the
+minimum is still exact. A pair whose bounds, taken at every STRIDE-th step and widened by how
+far its geoms can move by the next (`_reach`), rule it out everywhere in a block of steps is not
+bounded at all. Distances are measured up to REPORT_RANGE: beyond it a pair is reported at
+REPORT_RANGE.
 """
 
 from __future__ import annotations
