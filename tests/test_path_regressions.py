@@ -1,7 +1,7 @@
 """Issue 25's generated failures (tests/test_generated.py), kept as scenarios in tests/scenarios/
 (generated_*.toml, each file says what went wrong): the fixed ones hold the invariants that
-caught them; the two left open are strict xfails with the measured figures, and their runs
-still say what happened (the verdicts)."""
+caught them; the one left open is a strict xfail with the measured figures, and its run still
+says what happened (the verdicts)."""
 
 from __future__ import annotations
 
@@ -61,9 +61,9 @@ def test_avoidance_at_25_hz_says_how_near_it_came() -> None:
     assert f"{buf.clearance[: buf.n].min() * 1e3:.3g} mm" in w["message"]
 
 
-@pytest.mark.xfail(strict=True, reason="the closed forms' position box brakes at 0.8 a_max against the plan's 0.95: 2.12 s "
-                   "against an envelope of 1.75 s; not fixed")
 def test_path_timing_toward_a_tightened_limit_is_within_the_envelope() -> None:
+    """Was 2.12 s against 1.75: the plan ran at the limit faster than the solvers' position box
+    lets a joint brake; the plan now keeps that box (timing/law.py, `_position_box`): 1.44 s."""
     _, _, s = _run("generated_shoulder_limit", "path")
     assert s["duration_s"] <= _envelope("generated_shoulder_limit")
 
@@ -76,8 +76,11 @@ def test_path_timing_toward_a_tightened_limit_keeps_it_and_says_it_left_the_path
     assert ("off_path" in kinds) == (s["path_deviation_max_m"] > 0.01)
 
 
-@pytest.mark.xfail(strict=True, reason="at 125 Hz an acceleration-bound circle takes 2.39 s against an envelope of 1.97 s "
-                   "(1.77 s at 500 Hz); not fixed")
 def test_an_acceleration_bound_circle_at_125_hz_is_within_the_envelope() -> None:
+    """Was 2.39 s against 1.97 s and 15 mm off: the plan left the feedback 5 % of the acceleration
+    window, too little at 8 ms steps; it now leaves gain dt / 2 more (timing/law.py,
+    `accel_margin`): 1.80 s, 1.9 mm."""
     info, _, s = _run("generated_fast_circle_125hz", "path")
+    _, _, clock = _run("generated_fast_circle_125hz", "clock")
     assert s["duration_s"] <= _envelope("generated_fast_circle_125hz") + 1.0 / info.control_rate_hz
+    assert s["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3

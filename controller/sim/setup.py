@@ -124,7 +124,7 @@ def prepare(scn: Scenario, solver: str | None = None, params: Any = None) -> Set
     target_quat = matrix_to_quat(target.R)
     target_twist = np.concatenate([target.v, target.w], axis=1)
     plan = (path_law.plan(traj, q0, limits.velocity, limits.acceleration, dt, target, target_quat, limits.lower,
-                          limits.upper, arm=arm.kin) if ctl.timing == "path" else None)
+                          limits.upper, arm=arm.kin, gain=ctl.gain_position) if ctl.timing == "path" else None)
     max_steps = plan.max_steps if plan is not None else steps
     buf = RunBuffers.allocate(max_steps)
     buf.t[:] = np.arange(max_steps, dtype=np.float64) * dt

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..rotations import Array
 from .base import JointLimits
-from .qp_limits import AccelerationWindow, PositionLimit, SpeedLimit
+from .qp_limits import BRAKE_FRACTION, AccelerationWindow, PositionLimit, SpeedLimit
 
 
 class JointBox:
@@ -40,7 +40,7 @@ class JointBox:
         self.da = np.where(np.isfinite(da), da, 1e300)  # "no limit" as a huge window: no inf - inf
         self.speed = SpeedLimit(self.vmax)
         self.position = PositionLimit(lim.lower, lim.upper, limit_gain, limit_margin,
-                                      0.8 * self.da / dt if self.accel else None)
+                                      BRAKE_FRACTION * self.da / dt if self.accel else None)
         self.window = AccelerationWindow(self.da)
         self.lo, self.hi = self.position.lo, self.position.hi
         self._box = np.empty((2, 6))

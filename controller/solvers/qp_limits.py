@@ -21,6 +21,10 @@ import numpy as np
 
 from ..rotations import Array
 
+# The braking rows use this fraction of a_max: the steps are discrete and the servo lags (the
+# closed forms' box, solvers/safety.py, and path timing's plan, timing/law.py, use it too).
+BRAKE_FRACTION = 0.8
+
 _G_BOX = np.vstack([np.eye(6), -np.eye(6)])
 _G_BOX.flags.writeable = False
 
@@ -86,6 +90,17 @@ class PositionLimit(BoxLimit):
             np.maximum(box[0], self._brake[0], out=box[0])
             np.minimum(box[1], self._brake[1], out=box[1])
         return box
+
+    def along(self, q: Array) -> Array:
+        """The box at each of M configurations q (M, 6) [rad]: (M, 2, 6) [rad/s], rows lower and
+        upper, the same numbers as `box` at each (vectorised, for a plan; it allocates)."""
+        d = np.stack([self.lo - q, self.hi - q], axis=1)  # (M, 2, 6) signed distances
+        out = d * self.gain
+        if self.brake_a is not None:
+            brake = np.sqrt(np.maximum(d * self._sign, 0.0) * self.brake_a) * self._sign
+            out[:, 0] = np.maximum(out[:, 0], brake[:, 0])
+            out[:, 1] = np.minimum(out[:, 1], brake[:, 1])
+        return out
 
     def clear_within(self, vmax: Array) -> tuple[Array, Array]:
         """(q_lo, q_hi) (6,) [rad]: while q_lo <= q <= q_hi this limit's box contains [-vmax,

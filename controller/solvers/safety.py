@@ -63,6 +63,7 @@ from ..errors import SolverParamError
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .linalg import SVD, jacobian_derivative
+from .qp_limits import BRAKE_FRACTION
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ class Safety:
         margin = np.minimum(p.limit_margin, 0.25 * (upper - lower))
         lo, hi, k = lower + margin, upper - margin, float(p.limit_gain)
         acc = lim.acceleration
-        brake_a = 0.8 * np.asarray(acc, float) if acc is not None else None
+        brake_a = BRAKE_FRACTION * np.asarray(acc, float) if acc is not None else None
         neg_brake_a = -brake_a if brake_a is not None else np.zeros(6)
         negative = np.negative
         reach = self.vmax / k

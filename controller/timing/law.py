@@ -13,26 +13,26 @@ Before the loop (`plan`), on the run's nominal step grid s_k = k dt (the clock-t
     unit s_dot, the joint path's rate q'(s) (central differences), interpolated linearly
     between them;
   - the planned s_dot at the grid points, each the smallest of TOPP-RA's s_dot over the two
-    intervals that meet there, linear in between; computed with the limits times
-    PLAN_MARGIN so that the feedback has headroom; 1 where the path is out of reach (nothing
-    can be planned there).
-Each step (step.py, compiled from step.c):
+    intervals that meet there, linear in between; computed with the speed limits times
+    PLAN_MARGIN and the acceleration limits times `accel_margin` so that the feedback has
+    headroom, within the solvers' position-limit box; 1 where the path is out of reach
+    (nothing can be planned there).
+Each step (step.py):
   1. the reference at s, interpolated: p_d, q_d, v_d s_dot;
-  2. where the path is in reach, the planned joint motion is commanded as it is,
-     qdot_ff = q'(s) s_dot + k_p (q(s) - q) (its rate, and the position gain k_p on the error
-     to the joint path at s), and the solver in use gets only the rest of the twist,
-     v - J qdot_ff: what qdot_ff misses at the measured configuration (to first order
-     k_p (e - J (q(s) - q)), small). The slowed motion is feasible, and is so executed
-     exactly: the solver's damping acts on the remainder only, and where the path cannot be
-     followed (out of reach, no feed-forward) on everything. The joint-space term matters
-     near a singularity: there a damped solver cannot correct an error along the weak
-     direction (it is what the damping holds back), and the joint path can;
-  3. the guard: the total command within the speed limits (uniform scaling, direction kept) and
-     the acceleration limits (the change scaled, direction kept), as the closed-form solvers'
-     safety step does;
+  2. where the path is in reach, the planned joint motion qdot_ff = q'(s) s_dot + k_p (q(s) - q)
+     (its rate, and the position gain k_p on the error to the joint path at s) is the solver's
+     prior (solvers/base.py): the solver returns the total command, prior plus its answer to
+     the rest of the twist v - J qdot_ff, and every limit it keeps holds on that total. The
+     joint-space term matters near a singularity: there a damped solver cannot correct an
+     error along the weak direction (it is what the damping holds back), and the joint path
+     can;
+  3. the guard, for a solver that does not keep them itself: the total command within the
+     speed limits (uniform scaling, direction kept) and the acceleration limits (the change
+     scaled, direction kept), as the closed-form solvers' safety step does;
   4. the next s_dot: the planned one, reduced where the arm falls behind (the position error
      above LAG_POSITION or the orientation error above LAG_ROTATION: divided by the ratio) or
-     where the guard had to scale the speed (divided by its ratio), never below S_DOT_MIN (it
+     where the guard had to scale the speed (divided by its ratio) or a limit of the solver cut
+     the planned motion (by the fraction it carried), never below S_DOT_MIN (it
      never stalls: at an exact singularity the damping carries the arm through), and moved
      toward that target by at most S_DDOT_MAX dt per step (a bounded s_ddot).
 When the scripted timing is already feasible within the margins (circle), nothing is planned
@@ -50,12 +50,15 @@ import numpy as np
 
 from ..kinematics import UR5, ArmParams, branch_of
 from ..rotations import Array
+from ..solvers.qp_limits import BRAKE_FRACTION, PositionLimit
+from ..solvers.safety import SafetyParams
 from ..trajectory import Samples, Trajectory
 from . import jointpath, topp
 
 S_DOT_MIN = 0.005  # [-] the slowest progress: 0.5 % of the scripted rate
 S_DDOT_MAX = 20.0  # [1/s] the largest change of s_dot per second (0 -> 1 in 50 ms)
 PLAN_MARGIN = 0.95  # the plan uses this fraction of the speed and acceleration limits
+BOX_FLOOR = 0.02  # the plan's position-limit box never narrower than this fraction of vmax (`_position_box`)
 LAG_POSITION = 1e-3  # [m] position error to the reference beyond which s_dot is reduced
 LAG_ROTATION = 5e-3  # [rad] the same for orientation
 LAG_PERIOD = 0.004  # [s] control periods above this scale both thresholds (x 2 at 125 Hz, x 10 at 25 Hz)
@@ -153,19 +156,22 @@ _CACHE_SIZE = 16
 
 
 def plan(traj: Trajectory, q0: Array, vmax: Array, amax: Array | None, dt: float, target: Samples,
-         target_quat: Array, lower: Array | None = None, upper: Array | None = None, arm: ArmParams = UR5) -> Plan:
+         target_quat: Array, lower: Array | None = None, upper: Array | None = None, arm: ArmParams = UR5,
+         gain: float = 10.0) -> Plan:
     """The Plan of a run: trajectory `traj` from q0 (6,) [rad], limits vmax (6,) [rad/s] and
     amax (6,) [rad/s^2] (None: off), control period dt [s], and the trajectory's targets on
     the nominal grid (`target`, `target_quat` (N, 4)), for `arm`'s kinematics (default the UR5);
-    the joint path within the position limits [lower, upper] (6,) [rad] when given. Cached per
+    the joint path within the position limits [lower, upper] (6,) [rad] when given; `gain` [1/s]
+    the joint-space feedback's (the position gain: `accel_margin`). Cached per
     process by its inputs (a sweep plans each scenario once). Never raises for a path it cannot
     plan: see `Plan.unplanned`."""
     key = (arm, traj.segments, traj.starts.tobytes(), np.asarray(q0).tobytes(), np.asarray(vmax).tobytes(),
            None if amax is None else np.asarray(amax).tobytes(), dt, target.p.tobytes(), target_quat.tobytes(),
-           None if lower is None else np.asarray(lower).tobytes(), None if upper is None else np.asarray(upper).tobytes())
+           None if lower is None else np.asarray(lower).tobytes(), None if upper is None else np.asarray(upper).tobytes(),
+           gain)
     got = _CACHE.get(key)
     if got is None:
-        got = _build(traj, q0, vmax, amax, dt, target, target_quat, lower, upper, arm)
+        got = _build(traj, q0, vmax, amax, dt, target, target_quat, lower, upper, arm, gain)
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = got
@@ -182,7 +188,7 @@ def unplanned(path: jointpath.JointPath, prof: topp.Profile | None) -> list[tupl
 
 def _build(traj: Trajectory, q0: Array, vmax: Array, amax: Array | None, dt: float, target: Samples,
            target_quat: Array, lower: Array | None = None, upper: Array | None = None,
-           arm: ArmParams = UR5) -> Plan:
+           arm: ArmParams = UR5, gain: float = 10.0) -> Plan:
     n = len(target.p)
     s_grid = np.arange(n, dtype=np.float64) * dt
     table = np.zeros((n, WIDTH))
@@ -193,11 +199,11 @@ def _build(traj: Trajectory, q0: Array, vmax: Array, amax: Array | None, dt: flo
     slope[:-1, :13] = np.diff(table[:, :13], axis=0)
     path = jointpath.joint_path(traj, q0, branch_of(q0, arm), dt, arm, lower, upper)
     vm = PLAN_MARGIN * np.asarray(vmax, float)
-    am = None if amax is None else PLAN_MARGIN * np.asarray(amax, float)
+    am = None if amax is None else accel_margin(gain, dt) * np.asarray(amax, float)
     if feasible(path, vm, am):
         return Plan(table, slope, np.ones(n), np.zeros(n), True, traj.duration, _max_steps(traj.duration, dt), dt)
     # s_ddot within the step's own bound, so that the step can follow the plan
-    prof = topp.path_profile(path, vm, am, x7_accel=S_DDOT_MAX)
+    prof = topp.path_profile(path, vm, am, x7_accel=S_DDOT_MAX, vbox=_position_box(path, lower, upper, vmax, amax))
     prof_sd = np.maximum(prof.s_dot, S_DOT_MIN).astype(np.float64)
     prof_sd[prof_sd >= 1.0 - SNAP] = 1.0
     sd = _grid_min(s_grid, path.s, prof_sd)
@@ -225,6 +231,34 @@ def _build(traj: Trajectory, q0: Array, vmax: Array, amax: Array | None, dt: flo
     feed_s[:-1] = ok_s[:-1] & ok_s[1:]
     return Plan(table, slope, sd, feed, False, duration, _max_steps(duration, dt), dt, tuple(unplanned(path, prof)),
                 np.asarray(path.s, np.float64), prof_sd, np.ascontiguousarray(joints), feed_s)
+
+
+def accel_margin(gain: float, dt: float) -> float:
+    """The fraction of the acceleration limits the plan uses: PLAN_MARGIN less gain dt / 2. A
+    command held for a step of dt [s] while the plan accelerates at a leaves an error of about
+    a dt^2 / 2, which the feedback (gain [1/s]) turns into a further change of gain a dt^2 / 2
+    per step: gain dt / 2 of the window a dt (1 % at 500 Hz, 4 % at 125 Hz, 20 % at 25 Hz with
+    the default gain 10). At least half the limits."""
+    return max(PLAN_MARGIN - 0.5 * gain * dt, 0.5)
+
+
+def _position_box(path: jointpath.JointPath, lower: Array | None, upper: Array | None, vmax: Array,
+                  amax: Array | None) -> Array | None:
+    """The joint-speed box the solvers keep near the position limits (their default gain and
+    margin, braking at BRAKE_FRACTION a_max: solvers/qp_limits.PositionLimit) at each sample of
+    the path, times PLAN_MARGIN, (M, 2, 6) [rad/s]; None without limits. A plan that runs at a
+    limit faster than the box lets the arm would be cut back by the box at every step. Each
+    bound is kept at least BOX_FLOOR x vmax from 0 (a path along the margin itself stays
+    plannable; the step's online correction slows it there)."""
+    if lower is None or upper is None:
+        return None
+    d = SafetyParams()
+    brake = None if amax is None else BRAKE_FRACTION * np.asarray(amax, float)
+    box = PLAN_MARGIN * PositionLimit(lower, upper, d.limit_gain, d.limit_margin, brake).along(path.q)
+    floor = BOX_FLOOR * np.asarray(vmax, float)
+    box[:, 0] = np.minimum(box[:, 0], -floor)
+    box[:, 1] = np.maximum(box[:, 1], floor)
+    return box
 
 
 def _max_steps(duration: float, dt: float) -> int:

@@ -84,11 +84,14 @@ def distinct_coordinates(q: Array, vmax: Array, amax: Array, tol: float = 1e-9) 
 
 
 def profile(s: Array, q: Array, vmax: Array, amax: Array | None, sd_max: float = 1.0,
-            sd_start: float | None = None, sd_end: float | None = None, x7_accel: float = X7_ACCEL) -> Profile:
+            sd_start: float | None = None, sd_end: float | None = None, x7_accel: float = X7_ACCEL,
+            vbox: Array | None = None) -> Profile:
     """The time-optimal s_dot over samples s (M,) of the joint path q (M, 6), within |qdot| <=
     vmax (6,) [rad/s], |qddot| <= amax (6,) [rad/s^2] (None: no acceleration limit),
-    s_dot <= sd_max and |s_ddot| <= x7_accel [1/s^2] (with acceleration limits). The ends'
-    s_dot default to sd_max when that is feasible there, else 0."""
+    s_dot <= sd_max and |s_ddot| <= x7_accel [1/s^2] (with acceleration limits), and, with
+    `vbox` (M, 2, 6) [rad/s], within each sample's joint-speed box (rows lower, upper: the
+    position limits' braking, solvers/qp_limits.PositionLimit.along). The ends' s_dot default
+    to sd_max when that is feasible there, else 0."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -98,7 +101,22 @@ def profile(s: Array, q: Array, vmax: Array, amax: Array | None, sd_max: float =
     ways = np.column_stack([q[:, cols], s])
     spline = toppra.SplineInterpolator(s, ways)
     vlim = np.column_stack([-np.append(vm, sd_max), np.append(vm, sd_max)])
-    cons: list[object] = [toppra.constraint.JointVelocityConstraint(vlim)]
+    cons: list[object]
+    if vbox is None:
+        cons = [toppra.constraint.JointVelocityConstraint(vlim)]
+    else:
+        per = np.empty((len(s), len(cols) + 1, 2))  # each sample's box within the speed limits
+        per[:] = vlim
+        per[:, :-1, 0] = np.maximum(per[:, :-1, 0], vbox[:, 0, cols])
+        per[:, :-1, 1] = np.minimum(per[:, :-1, 1], vbox[:, 1, cols])
+
+        def at(x: float) -> Array:  # toppra asks at its gridpoints, which are the samples
+            i = min(int(np.searchsorted(s, x)), len(s) - 1)
+            if i > 0 and x - s[i - 1] < s[i] - x:
+                i -= 1
+            return per[i]
+
+        cons = [toppra.constraint.JointVelocityConstraintVarying(at)]
     if amax is not None:
         alim = np.column_stack([-np.append(am, x7_accel), np.append(am, x7_accel)])
         cons.append(toppra.constraint.JointAccelerationConstraint(alim))
@@ -115,10 +133,11 @@ def profile(s: Array, q: Array, vmax: Array, amax: Array | None, sd_max: float =
 
 
 def path_profile(path: JointPath, vmax: Array, amax: Array | None, sd_max: float = 1.0,
-                 x7_accel: float = X7_ACCEL) -> Profile:
-    """`profile` over each followable run of the path; s_dot = sd_max where the path is not
-    followable (nothing can be planned there) and on a run TOPP-RA finds no timing for (listed
-    in the profile's `failed`: it never raises)."""
+                 x7_accel: float = X7_ACCEL, vbox: Array | None = None) -> Profile:
+    """`profile` over each followable run of the path (`vbox` (M, 2, 6): each sample's
+    joint-speed box, see `profile`); s_dot = sd_max where the path is not followable (nothing
+    can be planned there) and on a run TOPP-RA finds no timing for (listed in the profile's
+    `failed`: it never raises)."""
     s, valid = path.s, path.valid
     sd = np.full(len(s), sd_max)
     sdd = np.zeros(len(s) - 1)
@@ -133,7 +152,8 @@ def path_profile(path: JointPath, vmax: Array, amax: Array | None, sd_max: float
             j += 1
         if j - i >= 3:
             try:
-                p = profile(s[i:j], path.q[i:j], vmax, amax, sd_max, x7_accel=x7_accel)
+                p = profile(s[i:j], path.q[i:j], vmax, amax, sd_max, x7_accel=x7_accel,
+                            vbox=None if vbox is None else vbox[i:j])
             except (PlanError, ValueError, np.linalg.LinAlgError) as exc:  # toppra's own errors are ValueErrors
                 failed.append((i, j - 1, str(exc) if isinstance(exc, PlanError) else f"TOPP-RA failed: {exc}"))
             else:
