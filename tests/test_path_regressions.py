@@ -44,8 +44,9 @@ def test_fixed_generated_cases_are_within_the_envelope_and_no_further_off_than_c
     assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="at 25 Hz inverse's forearm comes within 2.4 mm of the floor (10 mm kept at "
-                   "500 Hz); not analysed")
+@pytest.mark.xfail(strict=True, reason="at 25 Hz inverse's elbow comes within 2.4 mm of the floor (10 mm kept at 500 Hz): "
+                   "at step 23 the floor-elbow pair is 51.9 mm apart, outside the 50 mm detection distance (no row), "
+                   "and one 40 ms step at 1 m/s takes it to 10.8 mm; no damper acts on a pair it does not see")
 def test_avoidance_at_25_hz_keeps_the_safety_distance() -> None:
     info, buf, _ = _run("generated_damper_25hz", "clock")
     assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3

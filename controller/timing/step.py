@@ -158,6 +158,7 @@ class PathStep:
         jtab, jslope, pfeed = list(jrows), list(jslope_a), self.prof_feed.tolist()
         jref = self.jref
         last_p = len(pu) - 1
+        pu_last = pu[-1]
         limit_status = LIMIT_STATUSES
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
         add_scl, add_to, dot = mujoco.mju_addScl, mujoco.mju_addTo, mujoco.mju_dot
@@ -220,7 +221,9 @@ class PathStep:
                     lead[:] = 0.0
                 return True
             j = s.j
-            target = sqrt(max(psd2[j] + (u - pu[j]) * pslope[j], 0.0))
+            # past the plan's last sample (the grid ends up to a step after the path) the
+            # reference holds still: nothing to slow for (its s_dot there would be crawled)
+            target = sqrt(max(psd2[j] + (u - pu[j]) * pslope[j], 0.0)) if u < pu_last else 1.0
             if fed:
                 # the position error across the path (behind or ahead along it is timing, which
                 # the feedback catches up; across it the arm is leaving the path), squared:
