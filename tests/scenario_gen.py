@@ -48,11 +48,14 @@ HOME = [0.0, -PI / 2, PI / 2, -PI / 2, -PI / 2, 0.0]
 HOLD = {"type": "hold", "duration": 0.1}
 
 
+KINDS = ("wrist_line", "shoulder_line", "spin", "tool_twist", "circle", "tilt")
+
+
 @st.composite
-def paths(draw: Any) -> tuple[list[float], dict[str, Any], list[float]]:
+def paths(draw: Any, kinds: tuple[str, ...] = KINDS) -> tuple[list[float], dict[str, Any], list[float]]:
     """(start q, the moving segment, a point near its middle [m] as an offset from the start's
-    tool position)."""
-    kind = draw(st.sampled_from(["wrist_line", "shoulder_line", "spin", "tool_twist", "circle", "tilt"]))
+    tool position), the segment of one of `kinds` (KINDS)."""
+    kind = draw(st.sampled_from(kinds))
     dur = draw(st.sampled_from([0.6, 1.0, 1.5]))
     if kind == "wrist_line":
         q0 = wrist_start(draw(st.sampled_from([0.005, 0.02, 0.08])))
@@ -80,9 +83,10 @@ def paths(draw: Any) -> tuple[list[float], dict[str, Any], list[float]]:
 
 
 @st.composite
-def documents(draw: Any) -> dict[str, Any]:
-    """A scenario document: a path, maybe tightened limits, maybe an obstacle, a control rate."""
-    q0, seg, mid = draw(paths())
+def documents(draw: Any, kinds: tuple[str, ...] = KINDS) -> dict[str, Any]:
+    """A scenario document: a path of one of `kinds`, maybe tightened limits, maybe an obstacle,
+    a control rate."""
+    q0, seg, mid = draw(paths(kinds))
     doc: dict[str, Any] = {"name": "generated", "start": {"q": q0}, "segments": [HOLD, seg, HOLD],
                            "controller": {"control_rate_hz": draw(st.sampled_from([500.0, 125.0, 25.0]))}}
     if draw(st.booleans()):  # one joint's range tightened about its start

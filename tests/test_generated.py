@@ -1,21 +1,34 @@
-"""Issue 25's invariants over generated scenarios (tests/scenario_gen.py), both timings, every
-solver, a fixed sequence of draws (derandomize): the limits hold at the actuators; with
-avoidance on the clearance stays within 1 mm of the safety distance; where the path is within
-reach and limits (the plan has a bound) path timing is never more than 1 mm further off the
-path than clock timing, and its duration is within bound + 0.5 (bound - nominal) + 0.05 s; a
-run further off its path than the tolerance always warns; `rrc plan` never raises.
+"""Issue 25's invariants over generated scenarios (tests/scenario_gen.py), at every control rate
+the generator draws (500, 125, 25 Hz), a fixed sequence of draws (derandomize):
 
-A failure found here becomes a scenario in tests/scenarios/ (generated_*.toml) with its own test."""
+- the limits hold at the actuators (position limits within the tolerance, speeds within the
+  servo's overshoot), in both timings and for every solver;
+- with avoidance on the clearance stays within 1 mm of the safety distance;
+- where the path is within reach and limits (the plan has a bound) and nothing blocks it, path
+  timing is never more than 1 mm further off the path than clock timing, and its duration is
+  within bound + 0.5 (bound - nominal) + 0.05 s;
+- a run further off its path than the tolerance always warns; a contact always warns;
+- `rrc plan` never raises.
+
+Runs: one test per path family (scenario_gen.KINDS, 6), EXAMPLES = 40 scenarios each, one
+solver per scenario (drawn: every solver runs in every family), both timings: 6 x 40 x 1 x 2 =
+480 runs, and 240 plans. The families are separate tests so that pytest-xdist spreads them.
+
+Where a known failure remains, the check is narrowed to exactly that failure's condition, the
+excluded branch is counted and what still holds there is asserted (see KNOWN); each has its
+scenario in tests/scenarios/generated_*.toml and a strict xfail in
+tests/test_path_regressions.py. A new failure found here becomes such a scenario."""
 
 from __future__ import annotations
 
 import collections
-import inspect
+import json
+import zlib
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, reject, settings
-from hypothesis import strategies as st
 
 from controller import sim, solvers
 from controller.errors import ScenarioError
@@ -23,61 +36,111 @@ from controller.sim.config import ChecksConfig
 from controller.solvers.base import Status
 from controller.studies import plan
 from controller.summary import metrics
+from controller.timing import law
+from controller.trajectory import Circle
 
-from .scenario_gen import build, documents
+from .scenario_gen import KINDS, build, documents
 
-EXAMPLES = 60
+EXAMPLES = 40  # scenarios per family
 SPEED_RTOL = 0.05  # the servo overshoots a speed limit by a few per cent (warnings.BOUNDS)
 LIMIT_TOL = ChecksConfig().limit_tolerance  # [rad] the solvers keep 0.002 rad inside a position limit
 CLEARANCE_TOL = 1e-3  # [m] below the safety distance, with avoidance on
-# [Hz] below this the clearance is not checked: at 25 Hz the arm came within 2.4 mm of the floor
-# with avoidance on (tests/scenarios/generated_damper_25hz.toml, an open strict xfail)
-DAMPER_RATE_MIN = 100.0
-# [Hz] below this path timing's duration and distance to clock timing are not checked here: at
-# 125 Hz the generator finds acceleration-bound paths over the envelope (a fast circle, 2.39 s
-# against 1.97 s: tests/scenarios/generated_fast_circle_125hz.toml, a strict xfail), while the
-# issue's two low-rate cases (a wrist line at 25 Hz, a tool screw at 125 Hz) hold it in
-# tests/test_path_regressions.py
-TIMING_RATE_MIN = 500.0
+DEV_TOL = 1e-3  # [m] path timing's deviation beyond clock timing's
+
+# The known failures, each excluded only where its own condition holds (KNOWN: counter key ->
+# where it is kept). The excluded branch asserts what still holds there.
+KNOWN = {
+    # avoidance off and the arm meets the obstacle: the contact pushes the joints, past a
+    # position limit too; the limits are checked up to the first contact, after it the run
+    # must warn of the crossing
+    "limit_after_contact": "the contact itself (no scenario: physics, warned of)",
+    # avoidance at 25 Hz: the damper bounds the approach speed as in continuous time; over one
+    # 40 ms step the pair can close further, by up to the damper's largest approach speed xi x dt
+    "damper_step": "generated_damper_25hz.toml, generated_damper_circle_25hz.toml",
+    # an acceleration-bound circle (status ACCEL in path timing) below 500 Hz: over the envelope
+    "accel_circle": "generated_fast_circle_125hz.toml, generated_fast_circle_25hz.toml",
+    # the closed forms' position box (status LIMITED) brakes at 0.8 a_max, the plan at 0.95
+    "box_bound": "generated_shoulder_limit.toml",
+    # the path's end between two control steps: the plan's last sample (s_dot there S_DOT_MIN)
+    # is short of the control grid's last, which path timing crawls at S_DOT_MIN
+    "end_crawl": "generated_twist_end_25hz.toml",
+    # at 25 Hz a wrist swing at the speed limits (status SCALED) in path timing: the held
+    # command leaves the arm further off the path than clock timing
+    "scaled_25hz": "generated_wrist_flip_25hz.toml",
+}
 
 
-def _takes_prior(solver: str) -> bool:
-    """The solver's solve takes path timing's prior (qp does from issue 26 on: until then path
-    timing adds its plan after qp, and qp's limits need not hold on the total)."""
-    cls = solvers.registry.spec(solver).build
-    return "prior" in inspect.signature(cls.solve).parameters
+def _first_contact(buf: Any) -> int:
+    """The first step [-] at which two geoms touch (clearance <= 0), n if none."""
+    c = buf.clearance[: buf.n]
+    hits = np.flatnonzero(c <= 0.0)
+    return int(hits[0]) if hits.size else buf.n
 
 
-def _check_run(info: Any, buf: Any, s: dict[str, Any], scn: Any, seen: collections.Counter[str]) -> None:
+def _check_run(info: Any, buf: Any, s: dict[str, Any], scn: Any, seen: collections.Counter[str], doc: str) -> None:
+    """One run's invariants; `doc` (the scenario document, JSON) names it in a failure."""
     n = buf.n
-    where = f"{info.timing} {info.solver}: {scn.segments[1]}"
+    where = f"{info.timing} timing, {info.solver}: {doc}"
     lo, hi, vmax = (np.asarray(x, float) for x in (info.joint_lower, info.joint_upper, info.velocity_limit))
     q = buf.q[:n]
+    kinds = {w["kind"] for w in s["warnings"]}
+    seen[f"rate_{scn.controller.control_rate_hz:g}"] += 1
     if info.collisions:  # a contact (avoidance off) throws the arm: warned of as a collision
         seen["collision"] += 1
-        assert "collision" in {w["kind"] for w in s["warnings"]}, where
+        assert "collision" in kinds, where
     else:
         assert np.all(np.abs(buf.qd[:n]) <= vmax * (1 + SPEED_RTOL)), where
-    kinds = {w["kind"] for w in s["warnings"]}
     if s["path_deviation_max_m"] > ChecksConfig().path_tolerance:
         seen["off_path"] += 1
         assert "off_path" in kinds, where
-    if info.timing == "path" and not _takes_prior(info.solver):
-        seen["no_prior"] += 1
-        return
-    assert np.all(q >= lo - LIMIT_TOL) and np.all(q <= hi + LIMIT_TOL), (where, np.maximum(lo - q, q - hi).max())
-    if scn.collision.on and scn.controller.control_rate_hz >= DAMPER_RATE_MIN:
+    # the position limits: up to the first contact always; after it only warned of
+    k = _first_contact(buf)
+    over = np.maximum(lo - q, q - hi).max(axis=1)  # (n,) [rad] the worst joint's excess
+    assert over[:k].max(initial=-np.inf) <= LIMIT_TOL, (where, over[:k].max(), int(np.argmax(over[:k])))
+    if k < n and over[k:].max() > LIMIT_TOL:
+        seen["limit_after_contact"] += 1
+        assert "position_limit_crossed" in kinds, where
+    if scn.collision.on:
         seen["avoidance"] += 1
-        assert buf.clearance[:n].min() >= scn.collision.safety_distance - CLEARANCE_TOL, (where, buf.clearance[:n].min())
+        clear, ds = float(buf.clearance[:n].min()), scn.collision.safety_distance
+        if clear < ds - CLEARANCE_TOL:
+            seen["damper_step"] += 1
+            dt = 1.0 / scn.controller.control_rate_hz
+            assert "near_contact" in kinds, (where, clear)
+            assert clear >= ds - CLEARANCE_TOL - scn.collision.gain * dt, (where, clear)
 
 
-def test_generated_scenarios_keep_every_invariant() -> None:
+def _accel_circle(scn: Any, pbuf: Any) -> bool:
+    """The known acceleration-bound circle's condition: a circle, below 500 Hz, the acceleration
+    window bound in path timing."""
+    return (isinstance(scn.segments[1], Circle) and scn.controller.control_rate_hz < 500.0
+            and bool(np.any(pbuf.status[: pbuf.n] == Status.ACCEL)))
+
+
+def _end_crawl_s(pbuf: Any, nominal: float) -> float:
+    """The time [s] path timing spent at S_DOT_MIN past the path's nominal end less one control
+    period (the known end crawl: the plan's last sample short of the grid's last)."""
+    n, dt = pbuf.n, pbuf.t[1] - pbuf.t[0]
+    crawl = (pbuf.s_dot[:n] <= law.S_DOT_MIN * (1 + 1e-9)) & (pbuf.s[:n] >= nominal - dt)
+    return float(np.count_nonzero(crawl) * dt)
+
+
+def _solver(doc: dict[str, Any]) -> str:
+    """The scenario's solver, cycled over the draws by a hash of the document (deterministic in
+    the draw, so that hypothesis replays a failure with the same solver)."""
+    names = solvers.names()
+    return names[zlib.crc32(json.dumps(doc, sort_keys=True).encode()) % len(names)]
+
+
+def _check_family(kind: str) -> collections.Counter[str]:
     seen: collections.Counter[str] = collections.Counter()
 
     @settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much])
-    @given(documents(), st.sampled_from(solvers.names()))
-    def check(doc: dict[str, Any], solver: str) -> None:
+    @given(documents((kind,)))
+    def check(doc: dict[str, Any]) -> None:
+        solver = _solver(doc)
+        where = json.dumps(doc) + f" solver {solver}"
         runs = {}
         for timing in ("clock", "path"):
             try:
@@ -87,46 +150,74 @@ def test_generated_scenarios_keep_every_invariant() -> None:
                 reject()  # an obstacle drawn on the arm: the loader refuses a start in contact
             info, buf = sim.run(scn)
             if buf.clearance[0] < scn.collision.safety_distance:
-                reject()  # an obstacle drawn on the arm: a start in contact is refused at load (issue 28)
+                reject()  # an obstacle drawn beside the arm, nearer than the safety distance at the start
             s = metrics.summary(info, buf)
-            _check_run(info, buf, s, scn, seen)
+            _check_run(info, buf, s, scn, seen, json.dumps(doc))
             runs[timing] = (info, buf, s)
-        rep = plan.report(build(doc, "path", solver))  # never raises
-        seen["planned"] += 1
-        clock, path = runs["clock"][2], runs["path"][2]
         scn = build(doc, "path", solver)
+        rep = plan.report(scn)  # never raises
+        seen["planned"] += 1
+        seen[f"solver_{solver}"] += 1
+        clock, path = runs["clock"][2], runs["path"][2]
+        pbuf = runs["path"][1]
+        rate = scn.controller.control_rate_hz
+        dt = 1.0 / rate
         # avoidance holding the arm off the path (its rows set), or a contact: the path is not
         # followable there, which the plan (it knows no obstacles) cannot say
         blocked = (scn.collision.on and min(runs[t][1].clearance[:runs[t][1].n].min()
                                             for t in runs) < scn.collision.detection_distance) \
             or any(runs[t][0].collisions for t in runs)  # or (avoidance off) the arm met the obstacle
-        if rep.bound_duration_s is not None and blocked:
-            seen["blocked"] += 1
-        elif rep.bound_duration_s is not None and scn.controller.control_rate_hz < TIMING_RATE_MIN:
-            seen["low_rate"] += 1
-        elif rep.bound_duration_s is not None:
-            seen["bound"] += 1
-            assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3, (doc, solver)
-            nominal, bound = rep.nominal_duration_s, rep.bound_duration_s
-            pbuf = runs["path"][1]
-            if np.any(pbuf.status[:pbuf.n] == Status.LIMITED):
-                # the known gap (tests/scenarios/generated_shoulder_limit.toml): the closed forms'
-                # position box brakes at 0.8 a_max, the plan at 0.95: where the plan runs toward a
-                # limit the box slows it beyond the envelope (the limit holds, checked above)
-                seen["box_bound"] += 1
-            else:
-                # the issue's envelope, plus one control period: a run's duration is counted in
-                # steps (40 ms at 25 Hz, where the envelope's 0.05 s is barely one)
-                dt = 1.0 / scn.controller.control_rate_hz
-                assert path["duration_s"] <= bound + 0.5 * (bound - nominal) + 0.05 + dt, (doc, solver, path["duration_s"], bound)
-            if bound > nominal + 1e-6:
-                seen["slowed"] += 1
-        else:
+        if rep.bound_duration_s is None:
             seen["no_bound"] += 1
             assert rep.not_followable or rep.not_timed
+            return
+        if blocked:
+            seen["blocked"] += 1
+            return
+        seen["bound"] += 1
+        nominal, bound = rep.nominal_duration_s, rep.bound_duration_s
+        if bound > nominal + 1e-6:
+            seen["slowed"] += 1
+        status = pbuf.status[:pbuf.n]
+        dev, dev_clock = path["path_deviation_max_m"], clock["path_deviation_max_m"]
+        if dev > dev_clock + DEV_TOL:
+            # only the known wrist swing at 25 Hz (the joint speed limits bound in path timing)
+            seen["scaled_25hz"] += 1
+            assert rate <= 25.0 and np.any(status == Status.SCALED), (where, dev, dev_clock)
+        envelope = bound + 0.5 * (bound - nominal) + 0.05 + dt  # plus one period: a duration counts whole steps
+        duration = path["duration_s"]
+        if duration > envelope:
+            # only the known failures, each where its condition holds
+            crawl = _end_crawl_s(pbuf, nominal)
+            if np.any(status == Status.LIMITED):
+                seen["box_bound"] += 1  # the box's braking (the limit holds, checked above)
+            elif _accel_circle(scn, pbuf):
+                seen["accel_circle"] += 1
+            else:
+                seen["end_crawl"] += 1  # the rest of the run within the envelope: the crawl is all that is excused
+                assert crawl > 0.0 and duration - crawl <= envelope, (where, duration, crawl, envelope)
 
     check()
-    assert seen["planned"] >= 60, seen  # every distinct draw ran (hypothesis stops when none is left)
-    # every branch of the checks ran on this seed
-    for key in ("avoidance", "off_path", "bound", "slowed", "no_bound", "blocked"):
-        assert seen[key] > 0, (key, seen)
+    return seen
+
+
+# per family, the branches that run on this seed (each of them must: none goes vacuous)
+BRANCHES = {
+    "wrist_line": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
+    "shoulder_line": ("bound", "slowed", "avoidance", "blocked", "collision", "off_path", "rate_25", "rate_125", "rate_500"),
+    "spin": ("bound", "no_bound", "off_path", "rate_25", "rate_125", "rate_500"),
+    "tool_twist": ("bound", "slowed", "end_crawl", "rate_25", "rate_125", "rate_500"),
+    "circle": ("bound", "slowed", "avoidance", "blocked", "accel_circle", "rate_25", "rate_125", "rate_500"),
+    "tilt": ("bound", "avoidance", "rate_25", "rate_125", "rate_500"),
+}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_generated_scenarios_keep_every_invariant(kind: str) -> None:
+    seen = _check_family(kind)
+    assert seen["planned"] >= EXAMPLES, seen  # every draw ran (hypothesis stops when no distinct one is left)
+    for key in BRANCHES[kind]:
+        assert seen[key] > 0, (kind, key, seen)
+    for solver in solvers.names():
+        assert seen[f"solver_{solver}"] > 0, (kind, solver, seen)
+    print(kind, dict(sorted(seen.items())))
