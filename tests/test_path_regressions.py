@@ -81,3 +81,25 @@ def test_path_timing_toward_a_tightened_limit_keeps_it_and_says_it_left_the_path
 def test_an_acceleration_bound_circle_at_125_hz_is_within_the_envelope() -> None:
     info, _, s = _run("generated_fast_circle_125hz", "path")
     assert s["duration_s"] <= _envelope("generated_fast_circle_125hz") + 1.0 / info.control_rate_hz
+
+
+@pytest.mark.xfail(strict=True, reason="at 25 Hz the grid ends half a step past the plan's last sample (s_dot S_DOT_MIN "
+                   "there): path timing crawls it, 4.72 s against an envelope of 1.94 s; not fixed")
+def test_a_path_ending_between_two_control_steps_is_within_the_envelope() -> None:
+    info, _, s = _run("generated_twist_end_25hz", "path")
+    assert s["duration_s"] <= _envelope("generated_twist_end_25hz") + 1.0 / info.control_rate_hz
+
+
+def test_a_path_ending_between_two_control_steps_crawls_only_past_its_end() -> None:
+    """What the generator excuses (test_generated._end_crawl_s): the time over the envelope is
+    all spent at S_DOT_MIN past the path's nominal end, and the path is followed (0.5 mm)."""
+    from controller.timing import law
+
+    info, buf, s = _run("generated_twist_end_25hz", "path")
+    dt = 1.0 / info.control_rate_hz
+    nominal = plan.report(scenario.load(SCENARIOS / "generated_twist_end_25hz.toml")).nominal_duration_s
+    n = buf.n
+    crawl = (buf.s_dot[:n] <= law.S_DOT_MIN * (1 + 1e-9)) & (buf.s[:n] >= nominal - dt)
+    assert crawl.any()
+    assert s["duration_s"] - crawl.sum() * dt <= _envelope("generated_twist_end_25hz") + dt
+    assert s["path_deviation_max_m"] <= 0.5e-3
