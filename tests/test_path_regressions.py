@@ -10,6 +10,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from controller import scenario, sim
@@ -85,3 +86,18 @@ def test_an_acceleration_bound_circle_at_125_hz_is_within_the_envelope() -> None
     _, _, clock = _run("generated_fast_circle_125hz", "clock")
     assert s["duration_s"] <= _envelope("generated_fast_circle_125hz") + 1.0 / info.control_rate_hz
     assert s["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
+
+
+def test_a_path_ending_between_two_control_steps_is_within_the_envelope() -> None:
+    """Was 4.72 s against an envelope of 1.94 s: at 25 Hz the grid ends half a step past the plan's
+    last sample, whose s_dot is S_DOT_MIN, and path timing crawled that half step; past the last
+    sample s_dot now targets 1 (timing/step.py)."""
+    from controller.timing import law
+
+    info, buf, s = _run("generated_twist_end_25hz", "path")
+    _, _, clock = _run("generated_twist_end_25hz", "clock")
+    assert s["duration_s"] <= _envelope("generated_twist_end_25hz") + 1.0 / info.control_rate_hz
+    assert s["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
+    n = buf.n
+    nominal = plan.report(scenario.load(SCENARIOS / "generated_twist_end_25hz.toml")).nominal_duration_s
+    assert not np.any((buf.s_dot[:n] <= law.S_DOT_MIN * (1 + 1e-9)) & (buf.s[:n] >= nominal))  # no crawl past the end
