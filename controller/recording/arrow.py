@@ -1,8 +1,9 @@
 """Rerun data as Arrow record batches: the columns of many entities sent in one call.
 
-`rec.send_columns` takes one entity per call and costs about 0.3 ms of Python per call
+`rec.send_columns` takes one entity per call and pays a fixed Python cost per call
 (descriptor lookups, conversions, partitioning), whatever the number of rows, and `rec.log`
-of an archetype about as much; a recording has some forty entities. A `Batch` instead collects
+of an archetype about as much; a recording has some forty entities (the figures:
+benchmarks/bench_recording.py). A `Batch` instead collects
 the columns of every entity that shares the same index columns (all the time series at the
 control rate, all the 3D data at the view rate, all the static data), as Arrow arrays built
 straight from numpy, and Rerun splits the one record batch into one chunk per entity

@@ -86,8 +86,8 @@ class PathStep:
     qdd_plan the planned joint acceleration over the next step, (q'(s') s_dot' - q'(s) s_dot) / dt;
     zero where nothing is planned. The actuators get qdot + lead clipped to the speed limits
     (the loop clips: the limit does not give way). Without it the
-    servo trails the planned speed by M qdd / kv (up to 0.025 rad/s, 0.46 mm off the path on
-    wrist_singularity); with it, 0.06 mm (docs/path-timing.md).
+    servo trails the planned speed by M qdd / kv (what this costs in path deviation:
+    docs/path-timing.md).
 
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
