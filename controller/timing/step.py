@@ -86,8 +86,8 @@ class PathStep:
     qdd_plan the planned joint acceleration over the next step, (q'(s') s_dot' - q'(s) s_dot) / dt;
     zero where nothing is planned. The actuators get qdot + lead clipped to the speed limits
     (the loop clips: the limit does not give way). Without it the
-    servo trails the planned speed by M qdd / kv (up to 0.025 rad/s, 0.46 mm off the path on
-    wrist_singularity); with it, 0.06 mm (docs/path-timing.md).
+    servo trails the planned speed by M qdd / kv (what this costs in path deviation:
+    docs/path-timing.md).
 
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
@@ -158,6 +158,7 @@ class PathStep:
         jtab, jslope, pfeed = list(jrows), list(jslope_a), self.prof_feed.tolist()
         jref = self.jref
         last_p = len(pu) - 1
+        pu_last = pu[-1]
         limit_status = LIMIT_STATUSES
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
         add_scl, add_to, dot = mujoco.mju_addScl, mujoco.mju_addTo, mujoco.mju_dot
@@ -220,7 +221,9 @@ class PathStep:
                     lead[:] = 0.0
                 return True
             j = s.j
-            target = sqrt(max(psd2[j] + (u - pu[j]) * pslope[j], 0.0))
+            # past the plan's last sample (the grid ends up to a step after the path) the
+            # reference holds still: nothing to slow for (its s_dot there would be crawled)
+            target = sqrt(max(psd2[j] + (u - pu[j]) * pslope[j], 0.0)) if u < pu_last else 1.0
             if fed:
                 # the position error across the path (behind or ahead along it is timing, which
                 # the feedback catches up; across it the arm is leaving the path), squared:
