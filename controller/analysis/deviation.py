@@ -180,7 +180,7 @@ def _side(q: Array, path: Array, margin: float = 1e-9) -> Array:
     v = path[np.minimum(np.arange(runs * k), m - 1)].reshape(runs, k, -1)
     centre = 0.5 * (v.min(axis=1) + v.max(axis=1))
     radius = np.sqrt(((v - centre[:, None]) ** 2).sum(axis=2).max(axis=1))
-    qc = q @ centre.T
+    qc = np.einsum("ni,ri->nr", q, centre)  # not @: a BLAS product would start OpenBLAS's threads
     slack = np.linalg.norm(q, axis=1, keepdims=True) * radius + margin
     return np.where((qc - slack).min(axis=1, initial=np.inf) >= 0.0, 1.0,
                     np.where((qc + slack).max(axis=1, initial=-np.inf) <= 0.0, -1.0, 0.0))

@@ -275,7 +275,9 @@ class Distances:
         lo, hi = self.bounds(xpos[key], zaxis[key])
         self._box_bounds(xpos[key], xmat[key], lo, hi)
         moved = np.maximum.reduceat(np.abs(q[:, :6] - np.repeat(q[key, :6], STRIDE, axis=0)[:len(q)]), key, axis=0)
-        delta = moved @ (self.reach[self.pairs[:, 0]] + self.reach[self.pairs[:, 1]]).T + MOTION_SLACK  # (keys, P)
+        # einsum, not @: a BLAS product would start OpenBLAS's threads, whose spinning slows
+        # what the process does next on a busy machine
+        delta = np.einsum("kj,pj->kp", moved, self.reach[self.pairs[:, 0]] + self.reach[self.pairs[:, 1]]) + MOTION_SLACK
         low = lo - delta
         can = (low <= (hi + delta).min(axis=1, keepdims=True)) | (low < 0.0)
         return np.flatnonzero(can.any(axis=0))
