@@ -174,6 +174,7 @@ def _side(q: Array, path: Array, margin: float = 1e-9) -> Array:
     vertices are taken in runs of K consecutive ones, each in a ball (centre c, radius r), and
     q.v >= q.c - |q| r on it: the sign is certified with (N, M / K) products, not (N, M). The
     margin keeps a rounding error of q.c off the certificate."""
+    path = path[np.concatenate([[True], np.any(path[1:] != path[:-1], axis=1)])]  # holds add no vertex
     m = len(path)
     k = max(8, int(np.ceil(np.sqrt(m))))
     runs = -(-m // k)
