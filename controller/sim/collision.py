@@ -329,7 +329,7 @@ class Distances:
             kin(m, d)
             xpos[k] = geom_xpos
             xmat[k] = geom_xmat
-        zaxis = np.ascontiguousarray(xmat[:, :, 2::3])  # column 2 of each row-major rotation; gathers from it are 2x faster
+        zaxis = np.ascontiguousarray(xmat[:, :, 2::3])  # column 2 of each row-major rotation, contiguous for the gathers below
         lo, hi = np.full((n, P), np.inf), np.full((n, P), np.inf)  # a pair left out: never a candidate
         cols = self.needed(q, xpos, zaxis, xmat)
         lo_c, hi_c = self.bounds(xpos, zaxis, cols)
