@@ -98,7 +98,7 @@ LEFT_OUT = (*metrics.TIMING_KEYS, "scenario_path")
 RTOL = 1e-9  # relative; derivation in the module's docstring
 ATOL = 1e-12  # absolute, in SI units (scale 1): m, rad, s, rad/s, [-]
 # The runs that are not smooth functions of their inputs, compared within BAND (see above).
-CHAOTIC = frozenset({"boundary_reach/qp", "joint_limits/qp"})  # measured with the exact QP (daqp): see the docstring
+CHAOTIC: frozenset[str] = frozenset()
 BAND = 0.5  # relative, for the floats of a CHAOTIC run
 BAND_ATOL = 1e-4  # absolute, SI units, for the floats of a CHAOTIC run
 _NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")

@@ -126,6 +126,8 @@ class QP:
         self._x0, self._dx, self._rhs = np.empty(6), np.empty(6), np.empty(6)  # task 2's line x0 + beta dx
         self._zero3 = np.zeros(3)
         self._factors: Any = None  # dgetrf of J_w at the current step (two tasks)
+        self._E = np.vstack([np.zeros((3, 3)), np.eye(3)])
+        self._N, self._N_known = np.empty((6, 3)), False  # task 2's null-space basis at this step (_basis)
         # The fast path's test (solvers/qp_fast.py) reads the command and the previous command
         # from its own buffer: they are views of it.
         self._fast = FastTest(self.box)
@@ -321,6 +323,7 @@ class QP:
         alone is well posed. Keeps J_w's LU factors for task 2's line."""
         la = lapack()
         self._factors = la.dgetrf(Jw)
+        self._N_known = False
         lu, _, info = self._factors
         return bool(info == 0 and la.dgecon(lu, la.dlange("1", Jw), norm="1")[0] >= self.p.rcond_priority)
 
@@ -377,6 +380,17 @@ class QP:
         self._x += x0
         return beta
 
+    def _basis(self) -> Array:
+        """N = J_w^-1 [0; I] (6, 3): J_p N = 0, J_r N = I, the null space of task 1's position rows
+        in which the backend solves task 2 (from the step's LU factors of J_w)."""
+        if self._N_known:
+            return self._N
+        lu, piv, _ = self._factors
+        N, _ = lapack().dgetrs(lu, piv, self._E)
+        self._N[:] = N
+        self._N_known = True
+        return self._N
+
     def _row_ratio(self, dx: Array, x0: Array, top: float) -> float:
         """The largest beta in [0, top] with G (x0 + beta dx) <= h, or -1 if there is none."""
         Gd, slack = self._G @ dx, self._h - self._G @ x0
@@ -406,7 +420,10 @@ class QP:
         g *= -1.0
         G, h = (self._G, self._h) if self._rows_on else _NO_ROWS
         try:
-            sol = self.backend.solve(0 if keep is None else 1, P, g, l, u, G, h, keep, self._p1)
+            if keep is None:
+                sol = self.backend.solve(0, P, g, l, u, G, h, None, self._p1)
+            else:  # task 1's answer x1 is the anchor: inside the box, with keep x1 = p1
+                sol = self.backend.solve(1, P, g, l, u, G, h, keep, self._p1, self._x1, self._basis())
         except Exception:  # a backend error is one failed step, never the end of the run
             return None
         self.result.iterations += self.backend.iterations

@@ -10,6 +10,14 @@ or without the limit rows, with or without the equality), warm-started from the 
 set; OSQP, one per stage (A = [I; G] or [I; G; keep]). Any other installed qpsolvers backend
 is called afresh. Every solve is capped at `max_iter` iterations, so that a failing one costs a
 bounded time.
+
+daqp takes stage 2 on the equality's null space: x = x1 + N z, with `anchor` x1 a point of the
+box with keep x1 = p1 (task 1's answer) and `basis` N (6, 3), keep N = 0, so z (3,) has only
+rows, l - x1 <= N z <= u - x1 and G N z <= h - G x1, and z = 0 holds them exactly. As three
+equalities with the box, a point where task 1 left several joints at their bounds is a
+degenerate vertex (more active rows than variables, the feasible set a sliver or a point), and
+a last-bit change of p1 decided whether daqp called it infeasible (2 % of joint_limits' stage-2
+solves): the soft form then answered another optimum, a jump of a whole acceleration window.
 """
 
 from __future__ import annotations
@@ -89,17 +97,22 @@ class Backend:
             self._stages.append((solver, Ax, lo, hi))
 
     def solve(self, i: int, P: Array, g: Array, l: Array, u: Array, G: Array, h: Array,
-              keep: Array | None, p1: Array) -> Array | None:
+              keep: Array | None, p1: Array, anchor: Array | None = None, basis: Array | None = None) -> Array | None:
         """Stage i's minimiser (i = 1 with the equality keep (3, 6) x = p1 (3,), else 0; P (6, 6),
         g (6,), the box l, u (6,), rows G (m, 6) x <= h (m,), m = 0 or `rows`), or None when the
-        backend did not solve it."""
+        backend did not solve it. With keep, daqp also needs `anchor` x1 (6,) and `basis` N (6,
+        3) (module docstring); the other backends take the equality as it is."""
         self.iterations = 0
         if self.name == "daqp":
             key = (len(h), keep is not None)
             solver = self._daqp.get(key)
             if solver is None:
                 solver = self._daqp[key] = _Daqp(len(h), keep is not None, self.max_iter)
-            x = solver.solve(P, g, l, u, G, h, keep, p1)
+            if keep is None:
+                x = solver.solve(P, g, l, u, G, h)
+            else:
+                assert anchor is not None and basis is not None, "daqp's stage 2 takes the anchor and the null-space basis"
+                x = solver.solve_kept(P, g, l, u, G, h, anchor, basis)
             self.iterations = solver.iterations
             return x
         if self.name == "osqp":
@@ -141,42 +154,81 @@ class Backend:
 
 
 class _Daqp:
-    """One daqp workspace (daqp.Model) for `rows` limit rows, with the three rows of the
-    equality when `keep`: its structure fixed at set-up, its values updated by each solve,
-    which starts from the last solve's active set (after a failed one, from none)."""
+    """One daqp workspace (daqp.Model) for `rows` limit rows: over x (6,) with the box as simple
+    bounds, or, when `keep`, over z (3,) with the box and the rows as general rows (the null
+    space of stage 2's equality, module docstring). Its structure is fixed at set-up, its values
+    updated by each solve, which starts from the last solve's active set (after a failed one,
+    from none)."""
 
     def __init__(self, rows: int, keep: bool, max_iter: int) -> None:
         import daqp
 
-        m = rows + (3 if keep else 0)
         self.rows, self.keep = rows, keep
-        self.A = np.zeros((m, 6))
-        self.bu, self.bl = np.full(6 + m, np.inf), np.full(6 + m, -np.inf)
-        self.sense = np.zeros(6 + m, dtype=np.int32)
-        self.sense[6 + rows:] = 5  # the equality rows
+        if keep:  # z (3,): rows [N; G N] z within [l - x1, u - x1] and below h - G x1
+            n, m, simple = 3, 6 + rows, 0
+            self._H, self._f, self._PN = np.empty((3, 3)), np.empty(3), np.empty((6, 3))
+            self._t, self._hx, self._norm = np.empty(6), np.empty(rows), np.empty(rows)
+        else:  # x (6,): the box as simple bounds, then the rows
+            n, m, simple = 6, rows, 6
+        self.A = np.zeros((m, n))
+        self.bu, self.bl = np.full(simple + m, np.inf), np.full(simple + m, -np.inf)
+        self.sense = np.zeros(simple + m, dtype=np.int32)
         self.model = daqp.Model()
-        self.model.setup(np.eye(6), np.zeros(6), self.A, self.bu, self.bl, self.sense)
+        self.model.setup(np.eye(n), np.zeros(n), self.A, self.bu, self.bl, self.sense)
         self.model.settings = {**DAQP_SETTINGS, "iter_limit": int(max_iter)}
         self.iterations = 0
         self.flag = 0
         self._cold = False  # the last solve failed: the next starts from no active set
 
-    def solve(self, P: Array, g: Array, l: Array, u: Array, G: Array, h: Array,
-              keep: Array | None, p1: Array) -> Array | None:
+    def solve(self, P: Array, g: Array, l: Array, u: Array, G: Array, h: Array) -> Array | None:
         r = self.rows
         self.bl[:6], self.bu[:6] = l, u
         if r:
-            self.A[:r] = G
-            self.bu[6:6 + r] = h
-        if keep is not None:
-            self.A[r:] = keep
-            self.bu[6 + r:] = p1
-            self.bl[6 + r:] = p1
+            self.A[:] = G
+            self.bu[6:] = h
+        return self._solve(P, g)
+
+    def solve_kept(self, P: Array, g: Array, l: Array, u: Array, G: Array, h: Array,
+                   x1: Array, N: Array) -> Array | None:
+        """min 1/2 x^T P x + g^T x over x = x1 + N z within the box and the rows: x (6,)."""
+        H, f, PN, t = self._H, self._f, self._PN, self._t
+        np.dot(P, N, out=PN)
+        np.dot(N.T, PN, out=H)  # N^T P N
+        np.dot(P, x1, out=t)
+        t += g
+        np.dot(N.T, t, out=f)  # N^T (P x1 + g)
+        A, bl, bu = self.A, self.bl, self.bu
+        A[:6] = N
+        np.subtract(l, x1, out=bl[:6])
+        np.subtract(u, x1, out=bu[:6])
+        if self.rows:
+            # The rows as x1 holds them (task 1 held them to primal_tol), so that z = 0 holds them
+            # exactly; each scaled to a unit normal in z: a row nearly parallel to the position
+            # rows (table_reach's, |G N| ~ 1e-6 |G|) is otherwise below daqp's zero_tol, dropped.
+            GN, c, norm = A[6:], bu[6:], self._norm
+            np.dot(G, N, out=GN)
+            np.dot(G, x1, out=self._hx)
+            np.subtract(h, self._hx, out=c)
+            np.maximum(c, 0.0, out=c)
+            np.sqrt(np.einsum("ij,ij->i", GN, GN), out=norm)
+            free = norm == 0.0  # rows off (G = 0), or exactly in the position rows' span: z cannot move them
+            norm[free] = 1.0
+            c[free] = np.inf
+            GN /= norm[:, None]
+            c /= norm
+        z = self._solve(H, f)
+        if z is None:
+            return None
+        x = N @ z
+        x += x1
+        return x
+
+    def _solve(self, H: Array, f: Array) -> Array | None:
         if self.A.shape[0]:
-            self.model.update(H=P, f=g, A=self.A, bupper=self.bu, blower=self.bl,
+            self.model.update(H=H, f=f, A=self.A, bupper=self.bu, blower=self.bl,
                               sense=self.sense if self._cold else None)
         else:
-            self.model.update(H=P, f=g, bupper=self.bu, blower=self.bl, sense=self.sense if self._cold else None)
+            self.model.update(H=H, f=f, bupper=self.bu, blower=self.bl, sense=self.sense if self._cold else None)
         x, _, flag, info = self.model.solve()
         self.iterations = int(info["iterations"])
         self._cold = flag < 1
