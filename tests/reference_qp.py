@@ -127,18 +127,19 @@ class ScriptedBackend:
         self.real.setup(rows)
 
     def solve(self, i: int, P: np.ndarray, g: np.ndarray, l: np.ndarray, u: np.ndarray, G: np.ndarray,
-              h: np.ndarray, keep: np.ndarray | None, p1: np.ndarray) -> np.ndarray | None:
+              h: np.ndarray, keep: np.ndarray | None, p1: np.ndarray, anchor: np.ndarray | None = None,
+              basis: np.ndarray | None = None) -> np.ndarray | None:
         call = Call(i, P.copy(), g.copy(), keep is not None, len(h), False)
         self.calls.append(call)
         if self.fail(len(self.calls) - 1, call):
             call.failed = True
             if self.how == "after":
-                self.real.solve(i, P, g, l, u, G, h, keep, p1)
+                self.real.solve(i, P, g, l, u, G, h, keep, p1, anchor, basis)
             self.iterations = self.FAILED_ITERATIONS
             if self.how == "raise":
                 raise RuntimeError("backend exploded")
             return np.full(6, np.nan) if self.how == "nan" else None
-        x = self.real.solve(i, P, g, l, u, G, h, keep, p1)
+        x = self.real.solve(i, P, g, l, u, G, h, keep, p1, anchor, basis)
         self.iterations = self.real.iterations
         call.answered, call.x = x is not None, None if x is None else x.copy()
         return x

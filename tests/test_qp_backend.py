@@ -69,7 +69,10 @@ def test_a_kept_equality_and_a_cutting_row_match_the_kkt_system(name):
         kkt_row[:6, :6], kkt_row[:6, 6:], kkt_row[6:, :6] = P, E.T, E
         ref = np.linalg.solve(kkt_row, np.concatenate([-g, p1, [h]]))[:6]
         assert np.all(np.abs(ref) < wide)  # the box plays no part
-        x = be.solve(1, P, g, -wide, wide, c[None, :], np.array([h]), A, p1)
+        # daqp's stage 2 works on the equality's null space from a point that holds every row
+        anchor = np.linalg.lstsq(np.vstack([A, c]), np.concatenate([p1, [h - 1.0]]), rcond=None)[0]
+        basis = np.linalg.svd(A)[2][3:].T
+        x = be.solve(1, P, g, -wide, wide, c[None, :], np.array([h]), A, p1, anchor, basis)
         assert x is not None
         np.testing.assert_allclose(x, ref, atol=TOL, rtol=0)
         assert c @ x <= h + TOL and np.allclose(A @ x, p1, atol=TOL)

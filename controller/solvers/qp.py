@@ -89,6 +89,7 @@ _OK = Status.OK
 @register("qp", QPParams, "QP inside joint position, speed, acceleration and collision limits; daqp by default")
 class QP:
     SOFT_KEEP = 100.0  # [-] weight of the position rows in task 2's soft form (docs/solvers.md)
+    LEVER_MIN = 1e-4  # [m] a limit row that tool rotation moves by less than this per rad/s: task 2's soft form
 
     def __init__(self, params: QPParams, context: Context) -> None:
         if params.backend not in available_backends():
@@ -344,7 +345,7 @@ class QP:
             r.alpha = beta
             x[:] = self._x
             return
-        sol = self._task(Jw[3:], vw[3:], l, u, keep=Jw[:3])
+        sol = None if self._sliver() else self._task(Jw[3:], vw[3:], l, u, keep=Jw[:3])
         if sol is None:
             # Near a singularity the equality J_p x = p1 and the box can leave a sliver a
             # backend calls infeasible: the same task with the position rows as a penalty of
@@ -368,7 +369,7 @@ class QP:
         self._rhs[:3], self._rhs[3:] = 0.0, vw[3:]
         lu_solve(Jw, self._rhs, 0.0, dx, factors)
         if not self._holds(x0, l, u):
-            held = self._task(Jw[3:], self._zero3, l, u, keep=Jw[:3])
+            held = None if self._sliver() else self._task(Jw[3:], self._zero3, l, u, keep=Jw[:3])
             if held is None:
                 return -1.0
             x0[:] = held
@@ -379,6 +380,20 @@ class QP:
         np.multiply(dx, beta, out=self._x)
         self._x += x0
         return beta
+
+    def _sliver(self) -> bool:
+        """A limit row (set at this step) nearly in the span of the position rows: its lever
+        |G_i N| [m], how far a tool rotation of 1 rad/s moves it once task 1's velocity is kept,
+        below LEVER_MIN (table_reach: the flange's sphere straight above the table, 1e-6 m). With
+        the position kept exactly, the row then leaves task 2 a half-space whose direction,
+        G_i N / |G_i N|, rounding and a last-bit change of the state turn: an answer with a
+        condition number |G_i| / |G_i N| (1e6 there, chaotic in the closed loop). The soft form
+        has no such row direction."""
+        if not self._rows_on:
+            return False
+        GN = self._G @ self._basis()
+        lever = np.sqrt(np.einsum("ij,ij->i", GN, GN))
+        return bool(np.any((lever < self.LEVER_MIN) & np.isfinite(self._h) & np.any(self._G != 0.0, axis=1)))
 
     def _basis(self) -> Array:
         """N = J_w^-1 [0; I] (6, 3): J_p N = 0, J_r N = I, the null space of task 1's position rows
