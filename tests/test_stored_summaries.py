@@ -42,23 +42,12 @@ them by as much, 1.4e-12. All of those pass the tolerances below. What they are,
 A change of behaviour moves far more than that: test_a_planted_change_is_reported changes the
 damping of dls on circle by one part in a million and expects the comparison to report it.
 
-Chaotic runs (CHAOTIC): qp, where joint limits or collision rows are active, is not a smooth
-function of its inputs: OSQP stops at a tolerance (eps = 1e-7) after a number of iterations and
-polishes on a guessed active set, both discrete functions of the data, so a last-bit change picks
-another iterate and the loop carries the jump on. Measured: boundary_reach/qp differs by 6 % in
-pos_error_rms_m across machines (17 % in speed_limit_fraction), a one-ulp change of the gain
-moves it by 13 % and an event's minimum by 45 %, and with the oldest allowed versions the final
-error of self_collision/qp, a residual of 0.05 mm, is a third of this machine's. Those runs are
-compared loosely, an empirical band: every float within BAND = 50 % plus BAND_ATOL = 1e-4 in SI
-units (0.1 mm, 0.1 mrad: the size of those residuals), the discrete keys exactly, and a list by the set of kinds its items
-have (path_not_followed, whose items' times move by steps, by its number of stretches not at
-all: its largest deviation is path_deviation_max_m, compared). With issue 26's exact QP (daqp,
-the default backend) self_collision/qp and wrist_singularity/qp became smooth (the last-bit test
-below holds them to the ordinary tolerances); two runs are still not, measured on 2026-12-22:
-joint_limits/qp, held at its position limits, moves by 3-5 % under a one-ulp change of the gain
-(the fast path against the two-stage QP, and the braking box, are switches), and
-boundary_reach/qp moves its singularity events' minima by 4e-8 relative (1e-9 is the ordinary
-tolerance). The cause is the solver's switching between regimes, not a tolerance.
+No run is exempt. qp used to be (OSQP's tolerance, then two runs with daqp): a one-ulp change
+moved joint_limits/qp by 3-5 %. The cause was a discrete decision on a rounding error: task 2's
+equality through a degenerate vertex of the box (task 1 leaving four joints at their bounds),
+which daqp called infeasible or not by the last bit of p1, the soft form then answering 7.8e-2
+rad/s away (step 824). qp now solves task 2 on the equality's null space (solvers/qp_backend.py),
+and every qp run holds the ordinary tolerances under the last-bit test (2026-12-22).
 
 The table is written by `python -m tests.test_stored_summaries --write` (run from the
 repository's root): per run, every summary key but the controller's wall-clock time
@@ -97,10 +86,6 @@ LEFT_OUT = (*metrics.TIMING_KEYS, "scenario_path")
 
 RTOL = 1e-9  # relative; derivation in the module's docstring
 ATOL = 1e-12  # absolute, in SI units (scale 1): m, rad, s, rad/s, [-]
-# The runs that are not smooth functions of their inputs, compared within BAND (see above).
-CHAOTIC: frozenset[str] = frozenset()
-BAND = 0.5  # relative, for the floats of a CHAOTIC run
-BAND_ATOL = 1e-4  # absolute, SI units, for the floats of a CHAOTIC run
 _NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 
 
@@ -114,9 +99,9 @@ class Comparison:
     """Compares one run's summary with its stored row; `moved` lists what is out of tolerance,
     each entry naming the key (and field), both values and the tolerance."""
 
-    def __init__(self, stored: dict[str, Any], actual: dict[str, Any], *, chaotic: bool, accel_floor: float) -> None:
-        self.stored, self.actual, self.chaotic, self.moved = stored, actual, chaotic, []
-        self.rtol, self.atol = (BAND, BAND_ATOL) if chaotic else (RTOL, ATOL)
+    def __init__(self, stored: dict[str, Any], actual: dict[str, Any], *, accel_floor: float) -> None:
+        self.stored, self.actual, self.moved = stored, actual, []
+        self.rtol, self.atol = RTOL, ATOL
         v = max(abs(float(stored.get("qdot_peak_rad_s", 1.0))), 1.0)  # [rad/s] the speeds' scale
         dt = 1.0 / float(stored.get("control_rate_hz", 500.0))
         self.qddot_atol = 2.0 * self.atol * v / dt  # [rad/s^2] a difference quotient of speeds known to atol v
@@ -142,24 +127,12 @@ class Comparison:
             self._float(key, want, got, self.qddot_atol)
         elif key == "qddot_limit_ratio":
             self._float(key, want, got, self.ratio_atol)
-        elif key == "speed_limit_fraction" and not self.chaotic:  # a count of steps, exactly
+        elif key == "speed_limit_fraction":  # a count of steps, exactly
             n_want, n_got = round(want * self.stored["steps"]), round(got * self.actual["steps"])
             if n_got != n_want:
                 self.moved.append(f"{key} is {got!r} ({n_got} steps), stored {want!r} ({n_want} steps) (exactly)")
-        elif self.chaotic and isinstance(want, list):
-            self.kinds(key, want, got)
         else:
             self.value(key, want, got)
-
-    def kinds(self, where: str, want: list[Any], got: Any) -> None:
-        """A chaotic run's list: the set of its items' kinds (none for path_not_followed's stretches)."""
-        if not isinstance(got, list):
-            self.moved.append(f"{where} is {got!r}, stored a list")
-            return
-        k_want = sorted({str(e.get("kind")) for e in want if isinstance(e, dict) and "kind" in e})
-        k_got = sorted({str(e.get("kind")) for e in got if isinstance(e, dict) and "kind" in e})
-        if k_want != k_got:
-            self.moved.append(f"{where}: kinds {k_got}, stored {k_want}")
 
     def value(self, where: str, want: Any, got: Any) -> None:
         """Field by field: dicts by key, lists by item, text exactly (a message's numbers to
@@ -210,11 +183,10 @@ class Comparison:
 
 def compare(name: str, solver: str, stored: dict[str, Any], actual: dict[str, Any]) -> list[str]:
     """What moved out of tolerance between a stored row and a run's summary (empty: nothing)."""
-    chaotic = f"{name}/{solver}" in CHAOTIC
     def as_stored(x: dict[str, Any]) -> dict[str, Any]:
         return json.loads(json.dumps(x))  # the table's form: tuples as lists
 
-    return Comparison(as_stored(stored), as_stored(actual), chaotic=chaotic, accel_floor=acceleration_floor(name)).moved
+    return Comparison(as_stored(stored), as_stored(actual), accel_floor=acceleration_floor(name)).moved
 
 
 def _stored() -> dict[str, Any]:
@@ -228,7 +200,6 @@ def test_the_table_covers_every_bundled_scenario_and_solver():
     assert all(k == keys[0] for k in keys), "every run has the same keys, in the same order"
     assert not set(LEFT_OUT) & set(keys[0])
     assert {"pos_error_max_m", "steps", "warnings", "params"} <= set(keys[0])
-    assert CHAOTIC <= set(table["runs"]), f"CHAOTIC names runs that are not in the table: {sorted(CHAOTIC - set(table['runs']))}"
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
@@ -249,8 +220,8 @@ def _nudged_gain(name: str) -> tuple[str, str]:
 @pytest.mark.parametrize("name", BUNDLED)
 def test_a_last_bit_change_stays_within_the_tolerance(run_scenario, name, solver):
     """The premise of the tolerances, on this machine: a last-bit change of one input (the
-    position gain, used at every step) moves every run but the CHAOTIC ones by less than RTOL
-    and ATOL, and those by less than BAND. A run that a future change makes chaotic fails here,
+    position gain, used at every step) moves every run by less than RTOL and ATOL, qp's with
+    its limits and collision rows active included. A run that a future change makes chaotic fails here,
     on its author's machine, before it fails the table on another."""
     base = run_scenario(name, solver)[2]
     nudged = run_scenario(name, solver, _nudged_gain(name))[2]
@@ -276,7 +247,7 @@ above RTOL and ATOL."""
 
 
 def test_the_comparison_reports_each_kind_of_change():
-    """compare() itself: exact keys, tolerances, messages, lists and the chaotic band."""
+    """compare() itself: exact keys, tolerances, messages and lists."""
     row = _stored()["runs"]["boundary_reach/dls"]
     assert compare("boundary_reach", "dls", row, row) == []
 
@@ -306,10 +277,6 @@ def test_the_comparison_reports_each_kind_of_change():
     assert moved_msg("joint 3 at 3.154 rad/s over 3.142")
     assert moved_msg("joint 4 at 3.152 rad/s over 3.142")  # an integer: exactly
     assert moved_msg("joint 3 at 3.152 rad/s under 3.142")
-    chaotic = _stored()["runs"]["boundary_reach/qp"]
-    assert compare("boundary_reach", "qp", chaotic, {**chaotic, "pos_error_rms_m": chaotic["pos_error_rms_m"] * 1.3}) == []
-    assert compare("boundary_reach", "qp", chaotic, {**chaotic, "pos_error_rms_m": chaotic["pos_error_rms_m"] * 1.6})
-    assert compare("boundary_reach", "qp", chaotic, {**chaotic, "steps": chaotic["steps"] + 1})
 
 
 def _written_with() -> dict[str, str]:
