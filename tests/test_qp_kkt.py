@@ -5,9 +5,11 @@ multipliers of the right signs, scaled) is at most 1e-9, and the answer is withi
 the reference point or, where the problem leaves the answer ill-determined (a collision row
 parallel to the position rows that task 2 keeps: the feasible set is a sliver; task 2's soft
 form, whose P spans 1e-4 to 1e4), optimal to 1e-9 by a certificate: the duality gap at its own
-multipliers, f(x) - d(m) >= f(x) - f*, at most 1e-9 (1 + |f(x)|). (Not the reference's
-objective: on table_reach's slivers the reference breaks the row and the equality by 5e-13,
-which its multipliers of ~1e4 turn into an objective 3e-9 below the feasible optimum.) A solve
+multipliers, f(x) - d(m) >= f(x) - f*, at most 1e-9 (1 + |f(x)|), and the KKT conditions on
+its own active set. (Not the reference's objective: on a sliver the reference may break a row
+and the equality by rounding, 5e-13 measured, which multipliers of ~1e4 turn into an objective
+3e-9 below the feasible optimum.) Task 2's QPs with the position kept are judged on the
+equality's null space (kkt_residual_kept: the same conditions, their multipliers eliminated). A solve
 that fails is allowed only for task 2 with the position kept (the soft form answers then,
 docs/solvers.md), and no step of a run fails.
 
