@@ -127,7 +127,7 @@ class QP:
         self._x0, self._dx, self._rhs = np.empty(6), np.empty(6), np.empty(6)  # task 2's line x0 + beta dx
         self._zero3 = np.zeros(3)
         self._factors: Any = None  # dgetrf of J_w at the current step (two tasks)
-        self._E = np.vstack([np.zeros((3, 3)), np.eye(3)])
+        self._E = np.asfortranarray(np.vstack([np.zeros((3, 3)), np.eye(3)]))  # columns contiguous
         self._N, self._N_known = np.empty((6, 3)), False  # task 2's null-space basis at this step (_basis)
         # The fast path's test (solvers/qp_fast.py) reads the command and the previous command
         # from its own buffer: they are views of it.
@@ -401,10 +401,11 @@ class QP:
         if self._N_known:
             return self._N
         lu, piv, _ = self._factors
-        N, _ = lapack().dgetrs(lu, piv, self._E)
-        self._N[:] = N
+        getrs, N = lapack().dgetrs, self._N
+        for i in range(3):  # one right-hand side at a time: OpenBLAS threads a (6, 3) one, 4 ms on average under load
+            N[:, i] = getrs(lu, piv, self._E[:, i])[0]
         self._N_known = True
-        return self._N
+        return N
 
     def _row_ratio(self, dx: Array, x0: Array, top: float) -> float:
         """The largest beta in [0, top] with G (x0 + beta dx) <= h, or -1 if there is none."""
