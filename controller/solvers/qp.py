@@ -25,6 +25,7 @@ task 2, or direction mode's alpha), iterations, damping. Design notes: docs/solv
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -362,12 +363,13 @@ class QP:
         beta in [0, 1] that holds every limit, written into self._x, where x0 = J_w^-1 [p1; 0]
         (task 1's tool velocity, no rotation) or, when x0 breaks a limit, the least rotation
         with that velocity that holds them. -1 when no x0 was found."""
-        factors = self._factors  # J_w's, checked well-conditioned by the caller
+        lu, piv, _ = self._factors  # J_w's, checked well-conditioned by the caller (no condition estimate again)
+        getrs = lapack().dgetrs
         x0, dx = self._x0, self._dx
         self._rhs[:3], self._rhs[3:] = self._p1, 0.0
-        lu_solve(Jw, self._rhs, 0.0, x0, factors)
+        x0[:] = getrs(lu, piv, self._rhs)[0]
         self._rhs[:3], self._rhs[3:] = 0.0, vw[3:]
-        lu_solve(Jw, self._rhs, 0.0, dx, factors)
+        dx[:] = getrs(lu, piv, self._rhs)[0]
         if not self._holds(x0, l, u):
             held = None if self._sliver() else self._task(Jw[3:], self._zero3, l, u, keep=Jw[:3])
             if held is None:
@@ -443,4 +445,4 @@ class QP:
         except Exception:  # a backend error is one failed step, never the end of the run
             return None
         self.result.iterations += self.backend.iterations
-        return sol if sol is not None and bool(np.all(np.isfinite(sol))) else None
+        return sol if sol is not None and math.isfinite(mujoco.mju_norm(sol)) else None  # NaN and inf fail
