@@ -118,3 +118,65 @@ def test_osqp_is_quiet_and_warm_started(capfd):
     assert iterations["warm"][1] < iterations["cold"][1]
     out = capfd.readouterr()
     assert out.out == "" and out.err == ""
+
+
+# joint_limits, step 831 (2026-12-22): task 1 leaves three joints at their bounds and wrist 3's
+# column of J_p is zero, so task 2's equality J_p x = p1 meets the box at a degenerate vertex.
+# Given as three equalities with the box (the form before the null space), daqp called this one
+# infeasible, and its neighbours infeasible or not by the last bit of p1 (step 824 of the
+# one-ulp twin run), the soft form then answering up to 7.8e-2 rad/s away: joint_limits/qp
+# moved by 3-5 % under a one-ulp change. Recorded J, v, q and the previous command [SI units].
+_Q831 = [0.291821309321238, -1.8077409301376803, 1.7474209287377138, -1.4577476168151269, -1.7912031920269533,
+         0.2939478423504101]
+_V831 = [0.3178977538734776, 0.20763304771079014, -0.08885664625506218, -2.2613357599725457, -0.13341319103201466,
+         -0.036934507446804994]
+_PREV831 = [0.4610727694020067, -0.23636990860888346, 0.01203779482869205, 0.11985966302964002, -2.8262629709665372,
+            0.46326810656775425]
+_J831 = [[0.19722073723763098, -0.33672114272746423, 0.058937906392834666, 0.0815843561014353, 0.024012886006593404,
+          -1.3877787807814457e-17],
+         [-0.3396820534979354, -0.1011501438974243, 0.017704791758423488, 0.024507725569576408, -0.07664087331557423,
+          5.551115123125783e-17],
+         [7.542456736907241e-17, -0.3820606147638535, -0.4818224367172712, -0.09028582168981683, -0.017967967137672083,
+          0.0],
+         [0.0, 0.28769700836683715, 0.28769700836683726, 0.28769700836683715, -0.9563904029491318, -0.01364330447558916],
+         [2.220446049250313e-16, -0.9577214790202694, -0.9577214790202695, -0.9577214790202695, -0.28729715662291777,
+          0.22417950371863754],
+         [1.0, 1.1102230246251565e-16, 0.0, 5.134781488891349e-16, -0.052704278224676604, -0.974452364333656]]
+
+
+def test_task_two_at_a_degenerate_vertex_is_solved_and_continuous():
+    """qp on joint_limits' step 831 and on its twelve one-ulp twins (each component of v one ulp
+    up and down): every stage solves with the position kept (no failed solve, no soft form:
+    three solves, the last with the equality), the answer keeps task 1's tool velocity to 1e-12
+    m/s, and the twins' answers are within 1e-9 rad/s of it (a continuous function of the data:
+    the one-ulp change moves it by far less; the soft form was 7.8e-2 rad/s away)."""
+    from controller import scenario
+    from controller.sim.arm import Arm
+    from controller.sim.setup import joint_limits
+    from controller.solvers import Context, make
+
+    from .reference_qp import ScriptedBackend
+
+    scn = scenario.load("joint_limits")
+    limits = joint_limits(scn, Arm(scn.scene))
+    J, q, prev = np.array(_J831), np.array(_Q831), np.array(_PREV831)
+
+    def solve(v: np.ndarray) -> tuple[np.ndarray, ScriptedBackend, np.ndarray]:
+        s = make("qp", scn.controller.params, Context(limits, 1.0 / scn.controller.control_rate_hz))
+        spy = ScriptedBackend(s.backend)
+        s.backend = spy  # type: ignore[assignment]
+        s.qdot_prev[:] = prev
+        x = s.solve(J, v, q).qdot.copy()
+        assert [c.keep for c in spy.calls] == [False, True, True] and all(c.answered for c in spy.calls)
+        return x, spy, s._p1.copy()
+
+    v0 = np.array(_V831)
+    x0, spy, p1 = solve(v0)
+    assert float(np.abs(J[:3] @ x0 - p1).max()) <= 1e-12  # task 1's tool velocity, kept
+    worst = 0.0
+    for i in range(6):
+        for direction in (-np.inf, np.inf):
+            v = v0.copy()
+            v[i] = np.nextafter(v[i], direction)
+            worst = max(worst, float(np.abs(solve(v)[0] - x0).max()))
+    assert worst <= 1e-9, worst
