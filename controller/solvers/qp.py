@@ -73,7 +73,7 @@ class QPParams(WeightedParams):
 def max_alpha(x: Array, l: Array, u: Array) -> float:
     """Largest alpha in [0, 1] with l <= alpha x <= u, or -1 if there is none."""
     lo, hi = 0.0, 1.0
-    for xi, li, ui in zip(x, l, u):
+    for xi, li, ui in zip(x.tolist(), l.tolist(), u.tolist()):  # Python floats: the same IEEE arithmetic, no numpy scalars
         if xi > 0.0:
             hi, lo = min(hi, ui / xi), max(lo, li / xi)
         elif xi < 0.0:
@@ -198,6 +198,22 @@ class QP:
                                                     self.result.qdot, self.accel, self._limited)
         copyto, views, rows_hold = np.copyto, self._limit_views, self._rows_hold
 
+        def solve_boxed(J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
+            # No limit rows: nothing to set but the result (self._rows_on stays False).
+            if prior is not None or self._has_prior:
+                return general(J, v, q, prior)
+            r.ok, r.status, r.alpha, r.iterations = True, _OK, 1.0, 0
+            closed = kernel(J, v, x)
+            if not closed:
+                self._closed_form(J, v, x)  # the damped answer, kept as the fallback
+            if test(q):
+                if accel:
+                    copyto(prev, x)
+                return r
+            if closed:
+                self._xd_known = False
+            return limited(J, v, q, r)
+
         def solve(J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
             if prior is not None or self._has_prior:
                 return general(J, v, q, prior)
@@ -217,7 +233,7 @@ class QP:
                 return r
             return limited(J, v, q, r)
 
-        self.solve = solve  # type: ignore[method-assign]
+        self.solve = solve if views else solve_boxed  # type: ignore[method-assign]
 
     def _set_prior(self, prior: Array | None) -> None:
         if prior is None:

@@ -9,7 +9,7 @@ y = (J_p J_p^T + lambda^2 I)^-1 (v_p - J_p p), so p1 = v_p - lambda^2 y, and the
 
     x = J_w^-1 [p1; v_r]
 
-Without a prior the two-task answer is a closure over its scratch (`two_tasks_kernel`, nine
+Without a prior the two-task answer is a closure over its scratch (`two_tasks_kernel`, eight
 MuJoCo and numpy calls: the fast path of every step); J_w J_w^T is formed once, its top-left
 block is J_p J_p^T.
 """
@@ -81,22 +81,22 @@ class ClosedForms:
         the same ones at every step)."""
         mul_mat_mat_t, chol, chol_solve, add_scl, mul_mat_t_vec = (
             mujoco.mju_mulMatMatT, mujoco.mju_cholFactor, mujoco.mju_cholSolve, mujoco.mju_addScl, mujoco.mju_mulMatTVec)
-        add, copyto = np.add, np.copyto
-        A3, y3, lam2, rhs, A6, y6 = self._A3, self._y3, self.lam2, self._rhs, np.empty((6, 6)), np.empty(6)
+        add = np.add
+        A3, lam2, rhs, A6, y6 = self._A3, self.lam2, self._rhs, np.empty((6, 6)), np.empty(6)
         lam2_I3 = lam2 * np.eye(3)
-        A6_p, rhs_p, rhs_r = A6[:3, :3], rhs[:3], rhs[3:]
-        views: list[Any] = [None, None, None, None]  # J_w, v_w, v_p, v_r
+        A6_p = A6[:3, :3]
+        e = np.zeros(6)  # [y; 0]: rhs = v_w - lambda^2 e in one call, [p1; v_r] (v_r - lambda^2 0 is v_r exactly)
+        y3 = e[:3]
+        views: list[Any] = [None, None, None]  # J_w, v_w, v_p
 
         def kernel(Jw: Array, vw: Array, x: Array) -> bool:
             if vw is not views[1] or Jw is not views[0]:
-                views[:] = Jw, vw, vw[:3], vw[3:]
-            vp = views[2]
+                views[:] = Jw, vw, vw[:3]
             mul_mat_mat_t(A6, Jw, Jw)
             add(A6_p, lam2_I3, out=A3)  # J_p J_p^T + lambda^2 I
             chol(A3, 0.0)
-            chol_solve(y3, A3, vp)
-            add_scl(rhs_p, vp, y3, -lam2)
-            copyto(rhs_r, views[3])
+            chol_solve(y3, A3, views[2])
+            add_scl(rhs, vw, e, -lam2)
             if chol(A6, PIVOT_MIN) != 6:
                 return False
             chol_solve(y6, A6, rhs)
