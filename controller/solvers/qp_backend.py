@@ -111,7 +111,8 @@ class Backend:
             if keep is None:
                 x = solver.solve(P, g, l, u, G, h)
             else:
-                assert anchor is not None and basis is not None, "daqp's stage 2 takes the anchor and the null-space basis"
+                if anchor is None or basis is None:
+                    raise ValueError("qp_backend.Backend.solve: daqp's stage 2 (keep given) needs anchor (6,) and basis (6, 3)")
                 x = solver.solve_kept(P, g, l, u, G, h, anchor, basis)
             self.iterations = solver.iterations
             return x
