@@ -437,3 +437,37 @@ def test_slow_approach_passes_over_rows_that_interact():
     counted = Counted(h)
     slow_approach(G, counted, qdot, 200)
     assert 40 < counted.scans < 200 and np.all(G[:2] @ qdot - h[:2] <= 1e-12)
+
+
+def test_slow_approach_with_fixed_joints_moves_only_the_others():
+    """`fixed` (the joints the position box clipped): each broken row's excess is removed along
+    G_i restricted to the free joints (the minimum-norm change over them that puts the row on its
+    bound), the fixed joints' commands exactly as given; against the reference projections on the
+    free columns (G with the fixed columns zeroed)."""
+    rng = np.random.default_rng(13)
+    for _ in range(20):
+        Q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        G = np.vstack([Q[:1] * 1.7, np.zeros((MAX_PAIRS - 1, 6))])
+        qdot = rng.normal(size=6)
+        h = np.concatenate([[float(G[0] @ qdot) - 0.4], np.full(MAX_PAIRS - 1, math.inf)])  # row 0 broken by 0.4
+        fixed = np.zeros(6, bool)
+        fixed[rng.choice(6, size=2, replace=False)] = True
+        before = qdot.copy()
+        assert slow_approach(G, h, qdot, fixed=fixed) is True
+        np.testing.assert_array_equal(qdot[fixed], before[fixed])
+        assert G[0] @ qdot == pytest.approx(h[0], abs=1e-12)
+        free_g = np.where(fixed, 0.0, G[0])
+        np.testing.assert_allclose(qdot - before, -0.4 / (free_g @ free_g) * free_g, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(qdot, projections(np.where(fixed, 0.0, G), h - (G - np.where(fixed, 0.0, G)) @ before,
+                                                     before, 3), rtol=0, atol=1e-12)
+
+
+def test_slow_approach_leaves_a_row_that_only_fixed_joints_move():
+    G = np.zeros((MAX_PAIRS, 6))
+    G[0, 2] = 0.3  # only the elbow moves this pair
+    h = np.concatenate([[0.0], np.full(MAX_PAIRS - 1, math.inf)])
+    qdot = np.array([0.1, 0.2, 1.0, 0.3, 0.4, 0.5])
+    fixed = np.array([False, False, True, False, False, False])
+    before = qdot.copy()
+    assert slow_approach(G, h, qdot, fixed=fixed) is False and np.array_equal(qdot, before)
+    assert slow_approach(G, h, qdot) is True and qdot[2] == pytest.approx(0.0, abs=1e-15)  # unfixed: the elbow slows

@@ -56,6 +56,10 @@ KNOWN = {
     # avoidance at 25 Hz: the damper bounds the approach speed as in continuous time; over one
     # 40 ms step the pair can close further, by up to the damper's largest approach speed xi x dt
     "damper_step": "generated_damper_25hz.toml",
+    # avoidance beside a tightened limit, a closed-form solver: the position box clips the
+    # command after the collision rows (status LIMITED) and breaks them; every step below the
+    # safety distance less 1 mm follows a LIMITED one, the run warns and makes no contact
+    "box_over_rows": "generated_elbow_box_ball_125hz.toml",
     # at 25 Hz a wrist swing at the speed limits (status SCALED) in path timing: the held
     # command leaves the arm further off the path than clock timing
     "scaled_25hz": "no scenario yet (a wrist line 0.005 rad off the wrist singularity, 25 Hz: 2.46-2.71 mm against 1.11-1.18 mm)",
@@ -95,7 +99,11 @@ def _check_run(info: Any, buf: Any, s: dict[str, Any], scn: Any, seen: collectio
     if scn.collision.on:
         seen["avoidance"] += 1
         clear, ds = float(buf.clearance[:n].min()), scn.collision.safety_distance
-        if clear < ds - CLEARANCE_TOL:
+        below = np.flatnonzero(buf.clearance[:n] < ds - CLEARANCE_TOL)
+        if below.size and info.solver != "qp" and np.all(buf.status[below - 1] == Status.LIMITED):
+            seen["box_over_rows"] += 1
+            assert "near_contact" in kinds and clear > 0.0 and not info.collisions, (where, clear)
+        elif clear < ds - CLEARANCE_TOL:
             seen["damper_step"] += 1
             dt = 1.0 / scn.controller.control_rate_hz
             assert "near_contact" in kinds, (where, clear)
@@ -174,7 +182,7 @@ def _check_family(kind: str) -> collections.Counter[str]:
 # per family, the branches that run on this seed (each of them must: none goes vacuous)
 BRANCHES = {
     "wrist_line": ("bound", "slowed", "avoidance", "blocked", "scaled_25hz", "rate_25", "rate_125", "rate_500"),
-    "shoulder_line": ("bound", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
+    "shoulder_line": ("bound", "avoidance", "blocked", "box_over_rows", "rate_25", "rate_125", "rate_500"),
     "spin": ("bound", "slowed", "no_bound", "off_path", "avoidance", "rate_25", "rate_125", "rate_500"),
     "tool_twist": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "circle": ("bound", "slowed", "avoidance", "blocked", "collision", "limit_after_contact",
@@ -183,13 +191,7 @@ BRANCHES = {
 }
 
 
-SHOULDER_OPEN = pytest.mark.xfail(strict=True, reason=(
-    "new, not yet a scenario: the shoulder line from shoulder_start(0.01) (q1 0.0116 rad), 0.4 m in 0.6 s, a ball "
-    "above its middle, avoidance on, 500 Hz, clock timing: sdls touches the ball (clearance -1.24 mm, warned as a "
-    "collision), qp exceeds the 3.14 rad/s joint speed limit (2.49 rad/s shown on the last row) without a contact"))
-
-
-@pytest.mark.parametrize("kind", [pytest.param(k, marks=SHOULDER_OPEN) if k == "shoulder_line" else k for k in KINDS])
+@pytest.mark.parametrize("kind", KINDS)
 def test_generated_scenarios_keep_every_invariant(kind: str) -> None:
     seen = _check_family(kind)
     assert seen["planned"] >= EXAMPLES, seen  # every draw ran (hypothesis stops when no distinct one is left)

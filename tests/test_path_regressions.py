@@ -63,6 +63,50 @@ def test_avoidance_at_25_hz_says_how_near_it_came() -> None:
     assert f"{buf.clearance[: buf.n].min() * 1e3:.3g} mm" in w["message"]
 
 
+CLOSED_FORMS = ("inverse", "dls", "dls-manipulability", "dls-sigma", "filtered", "sdls")
+ELBOW_BOX = "generated_elbow_box_ball_125hz"
+
+
+def _run_with(name: str, timing: str, solver: str) -> tuple[Any, Any, dict[str, Any]]:
+    scn = scenario.load(SCENARIOS / f"{name}.toml", {"controller.timing": timing, "controller.solver": solver})
+    info, buf = sim.run(scn)
+    return info, buf, metrics.summary(info, buf)
+
+
+@pytest.mark.xfail(strict=True, reason="the closed forms apply the collision rows before the position box, and the box "
+                   "wins: with the elbow braking for its tightened limit (from t = 0.296 s, status LIMITED) the box "
+                   "clips the elbow's command by 0.09-0.27 rad/s after the rows held exactly, and wrist 1 closes "
+                   "on the ball to 1.71-2.02 mm (sdls 1.99 mm) against 10 mm; qp keeps 12.0 mm")
+@pytest.mark.parametrize("solver", CLOSED_FORMS)
+def test_avoidance_beside_a_tightened_elbow_limit_keeps_the_safety_distance(solver: str) -> None:
+    _, buf, _ = _run_with(ELBOW_BOX, "clock", solver)
+    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
+
+
+@pytest.mark.parametrize("solver", CLOSED_FORMS)
+def test_avoidance_beside_a_tightened_elbow_limit_says_how_near_it_came(solver: str) -> None:
+    """What the open failure still keeps: no contact, the near contact warned of (with the
+    smallest clearance the buffers hold, to 3 digits), the elbow limit kept."""
+    info, buf, s = _run_with(ELBOW_BOX, "clock", solver)
+    c = buf.clearance[: buf.n].min()
+    assert c > 0.0 and not info.collisions
+    near = [w for w in s["warnings"] if w["kind"] == "near_contact"]
+    assert len(near) == (c < 0.01 - 1e-3)  # warned exactly when below the safety distance less 1 mm
+    for w in near:
+        assert re.search(r"near contact: ball and c_\w+, ", w["message"]) and f"{c * 1e3:.3g} mm" in w["message"], w["message"]
+    assert s["position_limit_violation_rad"] == 0.0
+
+
+def test_avoidance_beside_a_tightened_elbow_limit_holds_in_qp_and_in_path_timing() -> None:
+    """qp has the rows and the box in one problem: 12.0 mm; path timing slows s_dot where the rows
+    bind (every closed form 10.0 mm)."""
+    _, buf, _ = _run_with(ELBOW_BOX, "clock", "qp")
+    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
+    for solver in ("qp", "sdls", "dls"):
+        _, buf, _ = _run_with(ELBOW_BOX, "path", solver)
+        assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3, solver
+
+
 def test_path_timing_toward_a_tightened_limit_is_within_the_envelope() -> None:
     """Was 2.12 s against 1.75: the plan ran at the limit faster than the solvers' position box
     lets a joint brake; the plan now keeps that box (timing/law.py, `_position_box`): 1.44 s."""

@@ -111,14 +111,18 @@ class CollisionLimit:
         self._was_active = True
 
 
-def slow_approach(G: Array, h: Array, qdot: Array, passes: int = 3) -> bool:
+def slow_approach(G: Array, h: Array, qdot: Array, passes: int = 3, fixed: Array | None = None) -> bool:
     """For the closed-form solvers: make qdot (6,) [rad/s] hold the rows G qdot <= h by removing,
     row by row, only the excess along each row's direction, qdot -= (G_i qdot - h_i) G_i / |G_i|^2
     (the part of the command that approaches the obstacle faster than the damper allows);
     a command that holds a row, moving away included, keeps that row's component. A few passes
-    of these projections (they interact only where two pairs are near at once). True if qdot
-    changed."""
+    of these projections (they interact only where two pairs are near at once). With `fixed`
+    (6,) bool, the joints whose command must stay as it is (clipped to their position box):
+    each row's excess is removed along its direction over the other joints only (G_i with the
+    fixed columns zeroed), so that the rows hold without moving those joints; a row that only
+    fixed joints can serve is left as it is. True if qdot changed."""
     changed = False
+    free = None if fixed is None else ~np.asarray(fixed, bool)
     for _ in range(passes):
         worst = 0.0
         for gi, hi in zip(G, h):
@@ -126,7 +130,11 @@ def slow_approach(G: Array, h: Array, qdot: Array, passes: int = 3) -> bool:
                 continue
             excess = float(gi @ qdot) - hi
             if excess > 1e-12:
-                qdot -= (excess / float(gi @ gi)) * gi
+                d = gi if free is None else gi * free
+                dd = float(d @ d)
+                if dd <= 1e-12 * float(gi @ gi):
+                    continue  # no free joint moves this pair
+                qdot -= (excess / dd) * d
                 worst, changed = max(worst, excess), True
         if worst == 0.0:
             break
