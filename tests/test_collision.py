@@ -127,8 +127,9 @@ def test_bundled_scenarios_are_unchanged_by_contacts(monkeypatch):
     assert s["collisions"] == [] and s["min_clearance_m"] > 0.05
     plain = arm.scene_model
 
-    def no_contacts(path: str, obstacles: tuple[collision.Obstacle, ...], margin: float = 0.0) -> mujoco.MjModel:
-        m = mujoco.MjModel.from_xml_path(path) if not obstacles else plain(path, obstacles, margin)
+    def no_contacts(path: str, obstacles: tuple[collision.Obstacle, ...], margin: float = 0.0, step: float = 0.0,
+                    band: float = 0.0) -> mujoco.MjModel:
+        m = mujoco.MjModel.from_xml_path(path) if not obstacles else plain(path, obstacles, margin, step, band)
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
         return m
 

@@ -19,7 +19,7 @@ import pytest
 from controller import scenario
 from controller.sim import collision
 from controller.sim.arm import Arm
-from controller.solvers.collision_limit import MAX_PAIRS, CollisionLimit, slow_approach
+from controller.solvers.collision_limit import MAX_PAIRS, CollisionLimit, geom_speeds, listing_extension, slow_approach
 
 from .helpers import HOME, SCENE
 
@@ -116,11 +116,11 @@ def distance_gradient(m: mujoco.MjModel, q: np.ndarray, g1: int, g2: int) -> tup
     return grad, h**2 * D3 / 6 + noise / h
 
 
-def rows_at(arm: Arm, q: np.ndarray, cfg: Any, fill: float = 7.0) -> tuple[CollisionLimit, np.ndarray, np.ndarray]:
+def rows_at(arm: Arm, q: np.ndarray, cfg: Any, fill: float = 7.0, step: float = 0.0) -> tuple[CollisionLimit, np.ndarray, np.ndarray]:
     """The limit's rows at q (contacts from mj_forward, as mj_step1 gives them), written over G
-    and h filled with `fill` (so that a row left unwritten shows)."""
+    and h filled with `fill` (so that a row left unwritten shows); `step` the control period [s]."""
     arm.reset(q)
-    lim = CollisionLimit(arm.model, arm.data, cfg)
+    lim = CollisionLimit(arm.model, arm.data, cfg, step=step)
     G, h = np.full((lim.rows, 6), fill), np.full(lim.rows, fill)
     lim.constraint(q, np.zeros((6, 6)), G, h)
     return lim, G, h
@@ -244,8 +244,13 @@ def test_no_contacts_clears_the_rows_once():
 def test_the_model_is_checked():
     cfg = config()
     CollisionLimit(fold_arm().model, fold_arm().data, cfg)  # gap exactly d_i / 2: accepted
-    geoms = ("the model's collision geoms need margin 0 and gap >= half the detection distance "
-             "(collision.scene_model(..., margin=detection_distance))")
+    geoms = ("the model's collision geoms need margin 0 and gap >= half the detection distance plus their listing "
+             "extension (sim/arm.py scene_model(..., margin=detection_distance, step, band))")
+    band = cfg.detection_distance - cfg.safety_distance
+    with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):  # listed for 500 Hz, limited at 25 Hz
+        CollisionLimit(fold_arm().model, fold_arm().data, cfg, step=0.04)
+    slow = Arm(SCENE, margin=cfg.detection_distance, step=0.04, band=band)
+    CollisionLimit(slow.model, slow.data, cfg, step=0.04)
     plain = Arm(SCENE)
     with pytest.raises(ValueError, match=f"^{re.escape(geoms)}$"):
         CollisionLimit(plain.model, plain.data, cfg)
@@ -471,3 +476,69 @@ def test_slow_approach_leaves_a_row_that_only_fixed_joints_move():
     before = qdot.copy()
     assert slow_approach(G, h, qdot, fixed=fixed) is False and np.array_equal(qdot, before)
     assert slow_approach(G, h, qdot) is True and qdot[2] == pytest.approx(0.0, abs=1e-15)  # unfixed: the elbow slows
+
+
+# The listing at low rates: geom_speeds bounds each geom's speed, listing_extension lists its
+# pairs further by max(0, v_g dt - (d_i - d_s)).
+
+def test_geom_speeds_bound_every_point_of_every_geom():
+    """Against sampled motions: random configurations and joint velocities at the speed limits
+    (each +-vmax), the speed of points on each collision geom's bounding sphere (its centre plus
+    rbound in 26 directions) from the Jacobian; every one within the bound, and the bound not
+    vacuous (the fastest sample at least 0.3 of it on the flange)."""
+    m = Arm(SCENE).model
+    d = mujoco.MjData(m)
+    bound = geom_speeds(m)
+    vmax = m.actuator_ctrlrange[:6, 1]
+    coll = np.flatnonzero((m.geom_contype != 0) | (m.geom_conaffinity != 0))
+    moving = [g for g in coll if m.body_weldid[m.geom_bodyid[g]] != 0]
+    assert np.all(bound[[g for g in coll if g not in moving]] == 0.0)
+    dirs = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)], float)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    rng = np.random.default_rng(25)
+    worst = np.zeros(m.ngeom)
+    jac = np.zeros((3, m.nv))
+    for _ in range(60):
+        d.qpos[:6] = rng.uniform(-np.pi, np.pi, 6)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        qd = vmax * rng.choice([-1.0, 1.0], 6)
+        for g in moving:
+            for u in dirs:
+                mujoco.mj_jac(m, d, jac, None, d.geom_xpos[g] + m.geom_rbound[g] * u, int(m.geom_bodyid[g]))
+                worst[g] = max(worst[g], float(np.linalg.norm(jac @ qd)))
+    assert np.all(worst[moving] <= bound[moving] * (1 + 1e-9))
+    # random corners of the speed box rarely align every joint's motion: 0.39 of the bound here
+    assert worst[m.geom("c_flange").id] >= 0.3 * bound[m.geom("c_flange").id]
+
+
+def test_the_listing_extension_is_zero_at_500_hz_and_covers_one_step_at_25():
+    m = Arm(SCENE).model
+    band = 0.05 - 0.01  # the default [collision] band
+    assert np.all(listing_extension(m, 1.0 / 500.0, band) == 0.0)  # the stored summaries' runs: unchanged
+    assert np.all(listing_extension(m, 0.0, band) == 0.0)
+    e = listing_extension(m, 0.04, band)
+    np.testing.assert_allclose(e, np.maximum(geom_speeds(m) * 0.04 - band, 0.0), rtol=0, atol=0)
+    assert e[m.geom("c_flange").id] > 0.3 and e[m.geom("floor").id] == 0.0
+
+
+def test_a_pair_beyond_d_i_gets_its_row_at_a_low_rate():
+    """A sphere 60 mm from the flange, d_i 50 mm: at 500 Hz nothing is listed, no row; at 25 Hz
+    (pairs listed out to d_i plus their geoms' extensions) it is the nearest pair and its row is
+    row 0: G = -grad d (finite differences), h by the damper formula beyond d_i (more than xi)."""
+    cfg = collision.CollisionConfig("on", 0.01, 0.05, 0.2)
+    obstacles = spheres([0.06])
+    for step in (1.0 / 500.0, 0.04):
+        arm = exact(Arm(SCENE, obstacles=obstacles, margin=cfg.detection_distance, step=step, band=0.04))
+        m = arm.model
+        lim, G, h = rows_at(arm, HOME, cfg, step=step)
+        g1, g2 = m.geom("s0").id, m.geom("c_flange").id
+        x = float(mujoco.mj_geomDistance(m, arm.data, g1, g2, 1.0, None))
+        assert 0.055 < x < 0.065
+        if step < 0.01:
+            assert lim.active == 0 and np.all(h == math.inf)
+            continue
+        assert lim.active >= 1 and lim.nearest == pytest.approx(x, abs=1e-9)
+        grad, err = distance_gradient(m, HOME, g1, g2)
+        np.testing.assert_allclose(G[0], -grad, rtol=0, atol=err)
+        assert h[0] == pytest.approx(cfg.gain * (x - cfg.safety_distance) / 0.04, abs=1e-12) and h[0] > cfg.gain

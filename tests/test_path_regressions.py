@@ -45,22 +45,14 @@ def test_fixed_generated_cases_are_within_the_envelope_and_no_further_off_than_c
     assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="at 25 Hz inverse's elbow comes within 2.4 mm of the floor (10 mm kept at 500 Hz): "
-                   "at step 23 the floor-elbow pair is 51.9 mm apart, outside the 50 mm detection distance (no row), "
-                   "and one 40 ms step at 1 m/s takes it to 10.8 mm; no damper acts on a pair it does not see")
 def test_avoidance_at_25_hz_keeps_the_safety_distance() -> None:
-    info, buf, _ = _run("generated_damper_25hz", "clock")
+    """Was 2.40 mm from the floor against 10 mm: at step 23 the floor-elbow pair was 51.9 mm
+    apart, outside the 50 mm detection distance (no row), and one 40 ms step at 1 m/s took it to
+    10.8 mm. Pairs are now listed, and get rows, out to d_i + max(0, v_g dt - (d_i - d_s))
+    (solvers/collision_limit.py `listing_extension`): 14.1 mm, and no near-contact warning."""
+    info, buf, s = _run("generated_damper_25hz", "clock")
     assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
-
-
-def test_avoidance_at_25_hz_says_how_near_it_came() -> None:
-    _, buf, s = _run("generated_damper_25hz", "clock")
-    (w,) = [w for w in s["warnings"] if w["kind"] == "near_contact"]
-    # which arm geom comes nearest the floor depends on the wheels (MuJoCo 4.2: the forearm's
-    # elbow capsule; 3.11: the upper arm's), the run being past what avoidance holds at 25 Hz;
-    # the warning names the pair and the smallest clearance the buffers hold, to 3 digits
-    assert re.search(r"near contact: floor and c_\w+, ", w["message"]), w["message"]
-    assert f"{buf.clearance[: buf.n].min() * 1e3:.3g} mm" in w["message"]
+    assert not info.collisions and "near_contact" not in {w["kind"] for w in s["warnings"]}
 
 
 CLOSED_FORMS = ("inverse", "dls", "dls-manipulability", "dls-sigma", "filtered", "sdls")

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..kinematics import UR5, ArmParams, arm_named
 from ..rotations import Array
+from ..solvers.collision_limit import listing_extension
 from .collision import OBSTACLE_RGBA, Obstacle, obstacle_name
 from .layout import JOINT_NAMES, STATE_COLUMNS, STATE_SIZE, TOOL_SITE
 
@@ -24,28 +25,39 @@ def compiled_model(path: str) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(path)
 
 
-def scene_model(path: str, obstacles: tuple[Obstacle, ...], margin: float = 0.0) -> mujoco.MjModel:
+def scene_model(path: str, obstacles: tuple[Obstacle, ...], margin: float = 0.0, step: float = 0.0,
+                band: float = 0.0) -> mujoco.MjModel:
     """The scene at `path` with `obstacles` added to the world and, with `margin` > 0 [m], every
     colliding geom given gap = margin / 2 (a pair's gap is the sum of its geoms'): MuJoCo's
     collision detection then lists every pair within `margin` as a contact, inactive (a contact
     is active, with a force, only within the pair's margin, still 0). Set at compile time, as
-    MuJoCo bounds each body's geoms with their gaps then. Compiled once per process and
-    arguments; the plain scene without either."""
-    return compiled_model(path) if not obstacles and margin == 0.0 else _compiled(path, obstacles, margin)
+    MuJoCo bounds each body's geoms with their gaps then. With a control period `step` [s] and
+    `band` = d_i - d_s [m] (the damper's band), each moving geom's gap grows by
+    max(0, v_g step - band), v_g its speed bound (solvers/collision_limit.py `listing_extension`): a pair that is not listed at
+    one step (further than margin plus that) cannot come within d_s by the next; 0 where
+    v_g step <= band (the UR5 at 500 Hz: v_g <= 11.6 m/s, 23 mm per step against 40).
+    Compiled once per process and arguments; the plain scene without either."""
+    if not obstacles and margin == 0.0:
+        return compiled_model(path)
+    extra = (0.0,) * compiled_model(path).ngeom
+    if margin > 0.0 and step > 0.0:
+        extra = tuple(listing_extension(compiled_model(path), step, band).tolist())
+    return _compiled(path, obstacles, margin, extra)
 
 
 @lru_cache(maxsize=8)
-def _compiled(path: str, obstacles: tuple[Obstacle, ...], margin: float) -> mujoco.MjModel:
+def _compiled(path: str, obstacles: tuple[Obstacle, ...], margin: float, extra: tuple[float, ...]) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(path)
+    if margin > 0.0:  # the scene's geoms, in its model's order (`extra` is by that order), before the obstacles
+        for i, g in enumerate(spec.geoms):
+            if g.contype or g.conaffinity:
+                g.gap = 0.5 * margin + extra[i]
     types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
-    for i, ob in enumerate(obstacles):
+    for i, ob in enumerate(obstacles):  # fixed: no extension
         size = list(ob.size) + [0.0] * (3 - len(ob.size))
         spec.worldbody.add_geom(name=obstacle_name(i, ob), type=types[ob.kind], size=size, pos=list(ob.pos),
-                                quat=list(ob.quat), rgba=list(OBSTACLE_RGBA), contype=1, conaffinity=1)
-    if margin > 0.0:
-        for g in spec.geoms:
-            if g.contype or g.conaffinity:
-                g.gap = 0.5 * margin
+                                quat=list(ob.quat), rgba=list(OBSTACLE_RGBA), contype=1, conaffinity=1,
+                                gap=0.5 * margin)
     return spec.compile()
 
 
@@ -89,11 +101,14 @@ class Arm:
     kinematics (mj_step1, mj_forward). `tool_quat_conj` is a view of its last four entries.
     """
 
-    def __init__(self, scene: str | Path, obstacles: tuple[Obstacle, ...] = (), margin: float = 0.0) -> None:
+    def __init__(self, scene: str | Path, obstacles: tuple[Obstacle, ...] = (), margin: float = 0.0, step: float = 0.0,
+                 band: float = 0.0) -> None:
         # scene: the model's MJCF file (the scenario says which)
         # obstacles: collision.Obstacle, fixed geoms added to the world; margin [m]: collision
-        # pairs within it listed as (inactive) contacts, for collision avoidance
-        self.model = copy.copy(scene_model(str(scene), obstacles, margin))
+        # pairs within it listed as (inactive) contacts, for collision avoidance, further by what
+        # a geom can travel in one control period `step` [s] beyond the damper's `band` [m]
+        # (scene_model)
+        self.model = copy.copy(scene_model(str(scene), obstacles, margin, step, band))
         self.data = mujoco.MjData(self.model)
         m = self.model
         jids = [m.joint(n).id for n in JOINT_NAMES]

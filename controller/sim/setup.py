@@ -103,7 +103,9 @@ def start_configuration(scn: Scenario, limits: solvers.JointLimits,
 def prepare(scn: Scenario, solver: str | None = None, params: Any = None) -> Setup:
     """The set-up of a run of `scn` with `solver` (default: the scenario's) and `params` (its
     params dataclass; default: the scenario's for that solver)."""
-    arm = Arm(scn.scene, obstacles=scn.obstacles, margin=scn.collision.detection_distance if scn.collision.on else 0.0)
+    col = scn.collision  # avoidance lists pairs out to d_i, further at low rates (arm.scene_model)
+    arm = Arm(scn.scene, obstacles=scn.obstacles, margin=col.detection_distance if col.on else 0.0,
+              step=1.0 / scn.controller.control_rate_hz, band=col.detection_distance - col.safety_distance)
     limits = joint_limits(scn, arm)
     arm.set_velocity_limit(limits.velocity)  # the scenario's speed limits are the actuators' too
     q0 = start_configuration(scn, limits, arm.kin)
@@ -114,7 +116,7 @@ def prepare(scn: Scenario, solver: str | None = None, params: Any = None) -> Set
     dt = 1.0 / ctl.control_rate_hz
     solver_obj = solvers.make(name, params, solvers.Context(limits, dt))
     if scn.collision.on:  # the QP adds the rows; a closed-form solver slows what breaks them
-        solver_obj.add_limit(CollisionLimit(arm.model, arm.data, scn.collision))
+        solver_obj.add_limit(CollisionLimit(arm.model, arm.data, scn.collision, step=dt))
 
     arm.reset(q0)
     traj = Trajectory(scn.segments, arm.p.copy(), arm.R.copy())

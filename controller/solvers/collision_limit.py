@@ -22,6 +22,12 @@ geoms'), so MuJoCo's collision detection (run by mj_step1 each step) lists every
 d_i as a contact, inactive (no force) unless the geoms really touch; the nearest first here.
 With none listed (`ncon` = 0) the rows are left inactive at no cost. Only the pairs listed are
 measured with mj_geomDistance, `rows` at most (the nearest).
+
+At a low control rate a pair can close by more than the band d_i - d_s in one step (25 Hz: the
+UR5's elbow at 1 m/s, 40 mm): one not listed at a step could be within d_s at the next. Each
+geom's pairs are then listed, and get rows, further out by max(0, v_g dt - (d_i - d_s))
+(`listing_extension`, v_g a bound on the geom's speed from the joint speed limits), with the same
+h (beyond d_i it allows more than xi). At 500 Hz the extension is 0 on the UR5.
 """
 
 from __future__ import annotations
@@ -37,23 +43,62 @@ from ..rotations import Array
 MAX_PAIRS = 8  # rows of G: the nearest pairs within d_i that are constrained at one step
 
 
+def geom_speeds(m: mujoco.MjModel) -> Array:
+    """(ngeom,) [m/s] a bound on the speed of every point of each geom at any configuration with
+    each joint within its speed limit (the actuators' ctrlrange): sum_j qdot_max_j R_j over the
+    joints j of the geom's chain, R_j the distance along the chain from joint j's anchor to the
+    geom's centre plus its bounding radius (each leg is fixed in one body: the bound holds in every
+    configuration); 0 for geoms fixed to the world. Hinge joints only (the arm's)."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    vmax = np.abs(m.actuator_ctrlrange[:, 1])
+    speed_of = {int(m.actuator_trnid[a, 0]): float(vmax[a]) for a in range(m.nu)}
+    out = np.zeros(m.ngeom)
+    for g in range(m.ngeom):
+        b = int(m.geom_bodyid[g])
+        point, reach, v = d.geom_xpos[g], float(m.geom_rbound[g]), 0.0
+        while b > 0:  # from the geom's body down to the world, each joint's anchor the next leg
+            for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
+                if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+                    raise ValueError(f"geom_speeds: joint {j} is not a hinge")
+                reach += float(np.linalg.norm(d.xanchor[j] - point))
+                point = d.xanchor[j]
+                v += speed_of.get(j, math.inf) * reach
+            b = int(m.body_parentid[b])
+        out[g] = v
+    return out
+
+
+def listing_extension(m: mujoco.MjModel, step: float, band: float) -> Array:
+    """(ngeom,) [m] how much further than d_i each geom's pairs are listed at a control period
+    `step` [s], `band` = d_i - d_s [m]: max(0, v_g step - band) (`geom_speeds`). A pair further
+    than d_i plus its geoms' extensions closes by at most v step in one step (v <= the sum of its
+    geoms' speed bounds) and so stays beyond d_s until its row is set; 0 wherever one step's
+    travel is within the band (the UR5 at 500 Hz: at most 23 mm against 40)."""
+    if step <= 0.0:
+        return np.zeros(m.ngeom)
+    return np.maximum(geom_speeds(m) * step - band, 0.0)
+
+
 class CollisionLimit:
     """Rows G qdot <= h (the `RowLimit` of solvers/qp.py) for the arm's MjModel/MjData `m`, `d`
     (their kinematics and contacts computed for the step: mj_step1), with `config` a
     collision.CollisionConfig. Inactive rows are G = 0, h = inf. `active` counts the rows set
     at the last step; `nearest` [m] is the smallest distance measured (inf when none)."""
 
-    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, config: Any) -> None:
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, config: Any, step: float = 0.0) -> None:
         if m.nv != 6:
             raise ValueError("the collision limit needs a model whose only dofs are the arm's six joints")
         self.m, self.d = m, d
         self.rows = MAX_PAIRS
         self.ds, self.di, self.xi = config.safety_distance, config.detection_distance, config.gain
         self.scale = self.xi / (self.di - self.ds)  # [1/s]
+        # a pair's rows reach out to d_i + its geoms' extensions at the control period `step` [s]
+        self._ext = listing_extension(m, step, self.di - self.ds)
         coll = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
-        if np.any(m.geom_margin[coll] != 0.0) or np.any(2.0 * m.geom_gap[coll] < self.di):
-            raise ValueError("the model's collision geoms need margin 0 and gap >= half the detection distance "
-                             "(collision.scene_model(..., margin=detection_distance))")
+        if np.any(m.geom_margin[coll] != 0.0) or np.any(m.geom_gap[coll] < 0.5 * self.di + self._ext[coll] - 1e-12):
+            raise ValueError("the model's collision geoms need margin 0 and gap >= half the detection distance plus "
+                             "their listing extension (sim/arm.py scene_model(..., margin=detection_distance, step, band))")
         self.active = 0
         self.nearest = math.inf
         self._was_active = True  # so that the first call clears the rows
@@ -89,10 +134,12 @@ class CollisionLimit:
         h[:] = math.inf
         fromto, n, j1, j2 = self._fromto, self._n, self._j1, self._j2
         nearest, active = math.inf, 0
+        ext = self._ext
         for r, (g1, g2) in enumerate(pairs):
-            dist_r = mujoco.mj_geomDistance(m, d, g1, g2, self.di, fromto)
+            listed = self.di + float(ext[g1] + ext[g2])  # [m] d_i, more at a low rate (listing_extension)
+            dist_r = mujoco.mj_geomDistance(m, d, g1, g2, listed, fromto)
             nearest = min(nearest, dist_r)
-            if dist_r >= self.di or abs(dist_r) < 1e-9:  # outside (a contact at the margin's edge), or no direction
+            if dist_r >= listed or abs(dist_r) < 1e-9:  # outside (a contact at the margin's edge), or no direction
                 continue
             np.subtract(fromto[3:], fromto[:3], out=n)
             n /= dist_r  # from geom 1 to geom 2 (fromto's segment points 1 -> 2 times the signed distance)
