@@ -53,9 +53,6 @@ KNOWN = {
     # position limit too; the limits are checked up to the first contact, after it the run
     # must warn of the crossing
     "limit_after_contact": "the contact itself (no scenario: physics, warned of)",
-    # avoidance at 25 Hz: the damper bounds the approach speed as in continuous time; over one
-    # 40 ms step the pair can close further, by up to the damper's largest approach speed xi x dt
-    "damper_step": "generated_damper_25hz.toml",
     # avoidance beside a tightened limit, a closed-form solver: the position box clips the
     # command after the collision rows (status LIMITED) and breaks them; every step below the
     # safety distance less 1 mm follows a LIMITED one, the run warns and makes no contact
@@ -103,11 +100,8 @@ def _check_run(info: Any, buf: Any, s: dict[str, Any], scn: Any, seen: collectio
         if below.size and info.solver != "qp" and np.all(buf.status[below - 1] == Status.LIMITED):
             seen["box_over_rows"] += 1
             assert "near_contact" in kinds and clear > 0.0 and not info.collisions, (where, clear)
-        elif clear < ds - CLEARANCE_TOL:
-            seen["damper_step"] += 1
-            dt = 1.0 / scn.controller.control_rate_hz
-            assert "near_contact" in kinds, (where, clear)
-            assert clear >= ds - CLEARANCE_TOL - scn.collision.gain * dt, (where, clear)
+        else:  # at 25 Hz too: pairs are listed further out by what one step can close (was "damper_step")
+            assert clear >= ds - CLEARANCE_TOL, (where, clear)
 
 
 def _solver(doc: dict[str, Any]) -> str:
