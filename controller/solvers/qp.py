@@ -25,6 +25,7 @@ task 2, or direction mode's alpha), iterations, damping. Design notes: docs/solv
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -72,7 +73,7 @@ class QPParams(WeightedParams):
 def max_alpha(x: Array, l: Array, u: Array) -> float:
     """Largest alpha in [0, 1] with l <= alpha x <= u, or -1 if there is none."""
     lo, hi = 0.0, 1.0
-    for xi, li, ui in zip(x, l, u):
+    for xi, li, ui in zip(x.tolist(), l.tolist(), u.tolist()):  # Python floats: the same IEEE arithmetic, no numpy scalars
         if xi > 0.0:
             hi, lo = min(hi, ui / xi), max(lo, li / xi)
         elif xi < 0.0:
@@ -89,6 +90,7 @@ _OK = Status.OK
 @register("qp", QPParams, "QP inside joint position, speed, acceleration and collision limits; daqp by default")
 class QP:
     SOFT_KEEP = 100.0  # [-] weight of the position rows in task 2's soft form (docs/solvers.md)
+    LEVER_MIN = 1e-4  # [m] a limit row that tool rotation moves by less than this per rad/s: task 2's soft form
 
     def __init__(self, params: QPParams, context: Context) -> None:
         if params.backend not in available_backends():
@@ -126,6 +128,8 @@ class QP:
         self._x0, self._dx, self._rhs = np.empty(6), np.empty(6), np.empty(6)  # task 2's line x0 + beta dx
         self._zero3 = np.zeros(3)
         self._factors: Any = None  # dgetrf of J_w at the current step (two tasks)
+        self._E = np.asfortranarray(np.vstack([np.zeros((3, 3)), np.eye(3)]))  # columns contiguous
+        self._N, self._N_known = np.empty((6, 3)), False  # task 2's null-space basis at this step (_basis)
         # The fast path's test (solvers/qp_fast.py) reads the command and the previous command
         # from its own buffer: they are views of it.
         self._fast = FastTest(self.box)
@@ -194,6 +198,22 @@ class QP:
                                                     self.result.qdot, self.accel, self._limited)
         copyto, views, rows_hold = np.copyto, self._limit_views, self._rows_hold
 
+        def solve_boxed(J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
+            # No limit rows: nothing to set but the result (self._rows_on stays False).
+            if prior is not None or self._has_prior:
+                return general(J, v, q, prior)
+            r.ok, r.status, r.alpha, r.iterations = True, _OK, 1.0, 0
+            closed = kernel(J, v, x)
+            if not closed:
+                self._closed_form(J, v, x)  # the damped answer, kept as the fallback
+            if test(q):
+                if accel:
+                    copyto(prev, x)
+                return r
+            if closed:
+                self._xd_known = False
+            return limited(J, v, q, r)
+
         def solve(J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
             if prior is not None or self._has_prior:
                 return general(J, v, q, prior)
@@ -213,7 +233,7 @@ class QP:
                 return r
             return limited(J, v, q, r)
 
-        self.solve = solve  # type: ignore[method-assign]
+        self.solve = solve if views else solve_boxed  # type: ignore[method-assign]
 
     def _set_prior(self, prior: Array | None) -> None:
         if prior is None:
@@ -321,6 +341,7 @@ class QP:
         alone is well posed. Keeps J_w's LU factors for task 2's line."""
         la = lapack()
         self._factors = la.dgetrf(Jw)
+        self._N_known = False
         lu, _, info = self._factors
         return bool(info == 0 and la.dgecon(lu, la.dlange("1", Jw), norm="1")[0] >= self.p.rcond_priority)
 
@@ -341,7 +362,7 @@ class QP:
             r.alpha = beta
             x[:] = self._x
             return
-        sol = self._task(Jw[3:], vw[3:], l, u, keep=Jw[:3])
+        sol = None if self._sliver() else self._task(Jw[3:], vw[3:], l, u, keep=Jw[:3])
         if sol is None:
             # Near a singularity the equality J_p x = p1 and the box can leave a sliver a
             # backend calls infeasible: the same task with the position rows as a penalty of
@@ -358,14 +379,15 @@ class QP:
         beta in [0, 1] that holds every limit, written into self._x, where x0 = J_w^-1 [p1; 0]
         (task 1's tool velocity, no rotation) or, when x0 breaks a limit, the least rotation
         with that velocity that holds them. -1 when no x0 was found."""
-        factors = self._factors  # J_w's, checked well-conditioned by the caller
+        lu, piv, _ = self._factors  # J_w's, checked well-conditioned by the caller (no condition estimate again)
+        getrs = lapack().dgetrs
         x0, dx = self._x0, self._dx
         self._rhs[:3], self._rhs[3:] = self._p1, 0.0
-        lu_solve(Jw, self._rhs, 0.0, x0, factors)
+        x0[:] = getrs(lu, piv, self._rhs)[0]
         self._rhs[:3], self._rhs[3:] = 0.0, vw[3:]
-        lu_solve(Jw, self._rhs, 0.0, dx, factors)
+        dx[:] = getrs(lu, piv, self._rhs)[0]
         if not self._holds(x0, l, u):
-            held = self._task(Jw[3:], self._zero3, l, u, keep=Jw[:3])
+            held = None if self._sliver() else self._task(Jw[3:], self._zero3, l, u, keep=Jw[:3])
             if held is None:
                 return -1.0
             x0[:] = held
@@ -376,6 +398,32 @@ class QP:
         np.multiply(dx, beta, out=self._x)
         self._x += x0
         return beta
+
+    def _sliver(self) -> bool:
+        """A limit row (set at this step) nearly in the span of the position rows: its lever
+        |G_i N| [m], how far a tool rotation of 1 rad/s moves it once task 1's velocity is kept,
+        below LEVER_MIN (table_reach: the flange's sphere straight above the table, 1e-6 m). With
+        the position kept exactly, the row then leaves task 2 a half-space whose direction,
+        G_i N / |G_i N|, rounding and a last-bit change of the state turn: an answer with a
+        condition number |G_i| / |G_i N| (1e6 there, chaotic in the closed loop). The soft form
+        has no such row direction."""
+        if not self._rows_on:
+            return False
+        GN = self._G @ self._basis()
+        lever = np.sqrt(np.einsum("ij,ij->i", GN, GN))
+        return bool(np.any((lever < self.LEVER_MIN) & np.isfinite(self._h) & np.any(self._G != 0.0, axis=1)))
+
+    def _basis(self) -> Array:
+        """N = J_w^-1 [0; I] (6, 3): J_p N = 0, J_r N = I, the null space of task 1's position rows
+        in which the backend solves task 2 (from the step's LU factors of J_w)."""
+        if self._N_known:
+            return self._N
+        lu, piv, _ = self._factors
+        getrs, N = lapack().dgetrs, self._N
+        for i in range(3):  # one right-hand side at a time: OpenBLAS threads a (6, 3) one, 4 ms on average under load
+            N[:, i] = getrs(lu, piv, self._E[:, i])[0]
+        self._N_known = True
+        return N
 
     def _row_ratio(self, dx: Array, x0: Array, top: float) -> float:
         """The largest beta in [0, top] with G (x0 + beta dx) <= h, or -1 if there is none."""
@@ -406,8 +454,11 @@ class QP:
         g *= -1.0
         G, h = (self._G, self._h) if self._rows_on else _NO_ROWS
         try:
-            sol = self.backend.solve(0 if keep is None else 1, P, g, l, u, G, h, keep, self._p1)
+            if keep is None:
+                sol = self.backend.solve(0, P, g, l, u, G, h, None, self._p1)
+            else:  # task 1's answer x1 is the anchor: inside the box, with keep x1 = p1
+                sol = self.backend.solve(1, P, g, l, u, G, h, keep, self._p1, self._x1, self._basis())
         except Exception:  # a backend error is one failed step, never the end of the run
             return None
         self.result.iterations += self.backend.iterations
-        return sol if sol is not None and bool(np.all(np.isfinite(sol))) else None
+        return sol if sol is not None and math.isfinite(mujoco.mju_norm(sol)) else None  # NaN and inf fail
