@@ -45,22 +45,58 @@ def test_fixed_generated_cases_are_within_the_envelope_and_no_further_off_than_c
     assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="at 25 Hz inverse's elbow comes within 2.4 mm of the floor (10 mm kept at 500 Hz): "
-                   "at step 23 the floor-elbow pair is 51.9 mm apart, outside the 50 mm detection distance (no row), "
-                   "and one 40 ms step at 1 m/s takes it to 10.8 mm; no damper acts on a pair it does not see")
 def test_avoidance_at_25_hz_keeps_the_safety_distance() -> None:
-    info, buf, _ = _run("generated_damper_25hz", "clock")
+    """Was 2.40 mm from the floor against 10 mm: at step 23 the floor-elbow pair was 51.9 mm
+    apart, outside the 50 mm detection distance (no row), and one 40 ms step at 1 m/s took it to
+    10.8 mm. Pairs are now listed, and get rows, out to d_i + max(0, v_g dt - (d_i - d_s))
+    (solvers/collision_limit.py `listing_extension`): 14.1 mm, and no near-contact warning."""
+    info, buf, s = _run("generated_damper_25hz", "clock")
+    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
+    assert not info.collisions and "near_contact" not in {w["kind"] for w in s["warnings"]}
+
+
+CLOSED_FORMS = ("inverse", "dls", "dls-manipulability", "dls-sigma", "filtered", "sdls")
+ELBOW_BOX = "generated_elbow_box_ball_125hz"
+
+
+def _run_with(name: str, timing: str, solver: str) -> tuple[Any, Any, dict[str, Any]]:
+    scn = scenario.load(SCENARIOS / f"{name}.toml", {"controller.timing": timing, "controller.solver": solver})
+    info, buf = sim.run(scn)
+    return info, buf, metrics.summary(info, buf)
+
+
+@pytest.mark.xfail(strict=True, reason="the closed forms apply the collision rows before the position box, and the box "
+                   "wins: with the elbow braking for its tightened limit (from t = 0.296 s, status LIMITED) the box "
+                   "clips the elbow's command by 0.09-0.27 rad/s after the rows held exactly, and wrist 1 closes "
+                   "on the ball to 1.71-2.02 mm (sdls 1.99 mm) against 10 mm; qp keeps 12.0 mm")
+@pytest.mark.parametrize("solver", CLOSED_FORMS)
+def test_avoidance_beside_a_tightened_elbow_limit_keeps_the_safety_distance(solver: str) -> None:
+    _, buf, _ = _run_with(ELBOW_BOX, "clock", solver)
     assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
 
 
-def test_avoidance_at_25_hz_says_how_near_it_came() -> None:
-    _, buf, s = _run("generated_damper_25hz", "clock")
-    (w,) = [w for w in s["warnings"] if w["kind"] == "near_contact"]
-    # which arm geom comes nearest the floor depends on the wheels (MuJoCo 4.2: the forearm's
-    # elbow capsule; 3.11: the upper arm's), the run being past what avoidance holds at 25 Hz;
-    # the warning names the pair and the smallest clearance the buffers hold, to 3 digits
-    assert re.search(r"near contact: floor and c_\w+, ", w["message"]), w["message"]
-    assert f"{buf.clearance[: buf.n].min() * 1e3:.3g} mm" in w["message"]
+@pytest.mark.parametrize("solver", CLOSED_FORMS)
+def test_avoidance_beside_a_tightened_elbow_limit_says_how_near_it_came(solver: str) -> None:
+    """What the open failure still keeps: no contact, the near contact warned of (with the
+    smallest clearance the buffers hold, to 3 digits), the elbow limit kept."""
+    info, buf, s = _run_with(ELBOW_BOX, "clock", solver)
+    c = buf.clearance[: buf.n].min()
+    assert c > 0.0 and not info.collisions
+    near = [w for w in s["warnings"] if w["kind"] == "near_contact"]
+    assert len(near) == (c < 0.01 - 1e-3)  # warned exactly when below the safety distance less 1 mm
+    for w in near:
+        assert re.search(r"near contact: ball and c_\w+, ", w["message"]) and f"{c * 1e3:.3g} mm" in w["message"], w["message"]
+    assert s["position_limit_violation_rad"] == 0.0
+
+
+def test_avoidance_beside_a_tightened_elbow_limit_holds_in_qp_and_in_path_timing() -> None:
+    """qp has the rows and the box in one problem: 12.0 mm; path timing slows s_dot where the rows
+    bind (every closed form 10.0 mm)."""
+    _, buf, _ = _run_with(ELBOW_BOX, "clock", "qp")
+    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
+    for solver in ("qp", "sdls", "dls"):
+        _, buf, _ = _run_with(ELBOW_BOX, "path", solver)
+        assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3, solver
 
 
 def test_path_timing_toward_a_tightened_limit_is_within_the_envelope() -> None:
