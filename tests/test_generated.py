@@ -53,10 +53,6 @@ KNOWN = {
     # position limit too; the limits are checked up to the first contact, after it the run
     # must warn of the crossing
     "limit_after_contact": "the contact itself (no scenario: physics, warned of)",
-    # avoidance beside a tightened limit, a closed-form solver: the position box clips the
-    # command after the collision rows (status LIMITED) and breaks them; every step below the
-    # safety distance less 1 mm follows a LIMITED one, the run warns and makes no contact
-    "box_over_rows": "generated_elbow_box_ball_125hz.toml",
     # at 25 Hz a wrist swing at the speed limits (status SCALED) in path timing: the held
     # command leaves the arm further off the path than clock timing
     "scaled_25hz": "no scenario yet (a wrist line 0.005 rad off the wrist singularity, 25 Hz: 2.46-2.71 mm against 1.11-1.18 mm)",
@@ -95,13 +91,10 @@ def _check_run(info: Any, buf: Any, s: dict[str, Any], scn: Any, seen: collectio
         assert "position_limit_crossed" in kinds, where
     if scn.collision.on:
         seen["avoidance"] += 1
+        # at every rate (pairs are listed further out by what one step can close) and beside a
+        # tightened limit (the closed forms hold the rows on the joints the position box left free)
         clear, ds = float(buf.clearance[:n].min()), scn.collision.safety_distance
-        below = np.flatnonzero(buf.clearance[:n] < ds - CLEARANCE_TOL)
-        if below.size and info.solver != "qp" and np.all(buf.status[below - 1] == Status.LIMITED):
-            seen["box_over_rows"] += 1
-            assert "near_contact" in kinds and clear > 0.0 and not info.collisions, (where, clear)
-        else:  # at 25 Hz too: pairs are listed further out by what one step can close (was "damper_step")
-            assert clear >= ds - CLEARANCE_TOL, (where, clear)
+        assert clear >= ds - CLEARANCE_TOL, (where, clear)
 
 
 def _solver(doc: dict[str, Any]) -> str:
@@ -176,7 +169,7 @@ def _check_family(kind: str) -> collections.Counter[str]:
 # per family, the branches that run on this seed (each of them must: none goes vacuous)
 BRANCHES = {
     "wrist_line": ("bound", "slowed", "avoidance", "blocked", "scaled_25hz", "rate_25", "rate_125", "rate_500"),
-    "shoulder_line": ("bound", "avoidance", "blocked", "box_over_rows", "rate_25", "rate_125", "rate_500"),
+    "shoulder_line": ("bound", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "spin": ("bound", "slowed", "no_bound", "off_path", "avoidance", "rate_25", "rate_125", "rate_500"),
     "tool_twist": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "circle": ("bound", "slowed", "avoidance", "blocked", "collision", "limit_after_contact",

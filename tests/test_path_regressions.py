@@ -6,7 +6,6 @@ says what happened (the verdicts)."""
 from __future__ import annotations
 
 import functools
-import re
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 from controller import scenario, sim
+from controller.solvers.base import Status
 from controller.studies import plan
 from controller.summary import metrics
 
@@ -65,28 +65,18 @@ def _run_with(name: str, timing: str, solver: str) -> tuple[Any, Any, dict[str, 
     return info, buf, metrics.summary(info, buf)
 
 
-@pytest.mark.xfail(strict=True, reason="the closed forms apply the collision rows before the position box, and the box "
-                   "wins: with the elbow braking for its tightened limit (from t = 0.296 s, status LIMITED) the box "
-                   "clips the elbow's command by 0.09-0.27 rad/s after the rows held exactly, and wrist 1 closes "
-                   "on the ball to 1.71-2.02 mm (sdls 1.99 mm) against 10 mm; qp keeps 12.0 mm")
 @pytest.mark.parametrize("solver", CLOSED_FORMS)
 def test_avoidance_beside_a_tightened_elbow_limit_keeps_the_safety_distance(solver: str) -> None:
-    _, buf, _ = _run_with(ELBOW_BOX, "clock", solver)
-    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
-
-
-@pytest.mark.parametrize("solver", CLOSED_FORMS)
-def test_avoidance_beside_a_tightened_elbow_limit_says_how_near_it_came(solver: str) -> None:
-    """What the open failure still keeps: no contact, the near contact warned of (with the
-    smallest clearance the buffers hold, to 3 digits), the elbow limit kept."""
+    """Was 1.71-2.02 mm against 10 mm (sdls 1.99 mm): the closed forms apply the collision rows
+    before the position box, and with the elbow braking for its tightened limit the box cut the
+    elbow's command after the rows held, and wrist 1 closed on the ball. Now the rows are applied
+    again on the joints the box left free (closed_form.py, `_rows_past_the_box`): no near contact,
+    the elbow limit kept."""
     info, buf, s = _run_with(ELBOW_BOX, "clock", solver)
-    c = buf.clearance[: buf.n].min()
-    assert c > 0.0 and not info.collisions
-    near = [w for w in s["warnings"] if w["kind"] == "near_contact"]
-    assert len(near) == (c < 0.01 - 1e-3)  # warned exactly when below the safety distance less 1 mm
-    for w in near:
-        assert re.search(r"near contact: ball and c_\w+, ", w["message"]) and f"{c * 1e3:.3g} mm" in w["message"], w["message"]
+    assert buf.clearance[: buf.n].min() >= 0.01 - 1e-3
+    assert not info.collisions and "near_contact" not in {w["kind"] for w in s["warnings"]}
     assert s["position_limit_violation_rad"] == 0.0
+    assert np.any(buf.status[: buf.n] == Status.LIMITED)  # the box bound: the case the test is about
 
 
 def test_avoidance_beside_a_tightened_elbow_limit_holds_in_qp_and_in_path_timing() -> None:

@@ -2,7 +2,7 @@
 
     [prior: v <- v - J prior]  ->  weigh (J_w = W J, v_w = W v)  ->  [approach scaling of v_w]
       ->  core solve  ->  [+ prior]  ->  [collision rows]  ->  [uniform scaling]
-      ->  [acceleration limiting]  ->  [position limits]
+      ->  [acceleration limiting]  ->  [position limits  ->  the rows on the joints the box left free]
 
 A solver subclasses `ClosedForm` and implements `_core`, which writes qdot and the damping it
 applied into the result. The SVD of J_w is computed at most once per step and shared.
@@ -60,6 +60,7 @@ class ClosedForm:
         self._limit: Any = None  # a RowLimit (collision avoidance), with its G and h
         self._G, self._h = np.zeros((0, 6)), np.zeros(0)
         self._jp, self._vr = np.zeros(6), np.zeros(6)  # J prior, v - J prior
+        self._pre_box = np.zeros(6)  # the command before the position box (collision rows set)
 
     @property
     def keeps_speed_and_acceleration(self) -> bool:
@@ -113,10 +114,29 @@ class ClosedForm:
             if self._limit is not None and self._limit.active and slow_approach(self._G, self._h, r.qdot):
                 r.status = Status.RELAXED
         if safety.position:
+            rows = self._limit is not None and self._limit.active
+            if rows:
+                np.copyto(self._pre_box, r.qdot)
             safety.keep_position(q, r)
+            if rows and r.status == Status.LIMITED:
+                self._rows_past_the_box(q, r, safety)
         if safety.accel:  # the next window is about the command sent, position clip included
             safety.remember(r.qdot)
         return r
+
+    def _rows_past_the_box(self, q: Array, r: SolverResult, safety: Safety) -> None:
+        """The position box (last) cut some joints' command and so may break a collision row the
+        command held: the rows again, on the joints the box left free (slow_approach's `fixed`),
+        then the speed cap and the box; twice at most (a row that only the fixed joints can serve
+        stays as the box left it: the position wins, as in qp's priority)."""
+        fixed = r.qdot != self._pre_box
+        for _ in range(2):
+            if not slow_approach(self._G, self._h, r.qdot, fixed=fixed):
+                return
+            safety.cap(r)
+            np.copyto(self._pre_box, r.qdot)
+            safety.keep_position(q, r)
+            fixed |= r.qdot != self._pre_box
 
     def _core(self, Jw: Array, vw: Array, r: SolverResult) -> None:
         raise NotImplementedError
