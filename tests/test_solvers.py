@@ -83,7 +83,7 @@ def near_singular(rng: np.random.Generator) -> list[np.ndarray]:
     return out
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test: the draws a test sees do not depend on which tests ran before it (xdist order)
 def rng() -> np.random.Generator:
     return np.random.default_rng(20240611)
 
