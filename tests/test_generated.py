@@ -55,7 +55,7 @@ KNOWN = {
     "limit_after_contact": "the contact itself (no scenario: physics, warned of)",
     # at 25 Hz a wrist swing at the speed limits (status SCALED) in path timing: the held
     # command leaves the arm further off the path than clock timing
-    "scaled_25hz": "no scenario yet (a wrist line 0.005 rad off the wrist singularity, 25 Hz: 2.46-2.71 mm against 1.11-1.18 mm)",
+    "scaled_25hz": "generated_wrist_scaled_25hz.toml",
 }
 
 

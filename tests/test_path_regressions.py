@@ -127,3 +127,25 @@ def test_a_path_ending_between_two_control_steps_is_within_the_envelope() -> Non
     n = buf.n
     nominal = plan.report(scenario.load(SCENARIOS / "generated_twist_end_25hz.toml")).nominal_duration_s
     assert not np.any((buf.s_dot[:n] <= law.S_DOT_MIN * (1 + 1e-9)) & (buf.s[:n] >= nominal))  # no crawl past the end
+
+
+WRIST_SCALED = "generated_wrist_scaled_25hz"
+
+
+@pytest.mark.xfail(strict=True, reason="at 25 Hz the wrist swings at its speed limit in path timing (SCALED), s_dot falls "
+                   "from 1 to 0.02 in five steps and each held 40 ms command leaves the arm 2.2-2.5 mm off the path "
+                   "against 1.1-1.2 mm in clock timing, which changes IK branch instead (qp 1.84 against 1.51 mm)")
+@pytest.mark.parametrize("solver", ["filtered", "dls"])  # sdls: 2.42 against 1.49 mm, within the 1 mm
+def test_a_wrist_swing_at_25_hz_is_no_further_off_in_path_timing(solver: str) -> None:
+    _, _, path = _run_with(WRIST_SCALED, "path", solver)
+    _, _, clock = _run_with(WRIST_SCALED, "clock", solver)
+    assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
+
+
+def test_a_wrist_swing_at_25_hz_keeps_its_branch_in_path_timing_and_warns_in_clock_timing() -> None:
+    """What the open failure keeps: path timing stays on the start's branch, within 3 mm of the
+    path; clock timing's smaller deviation comes with a branch change, which it reports."""
+    _, _, path = _run_with(WRIST_SCALED, "path", "filtered")
+    _, _, clock = _run_with(WRIST_SCALED, "clock", "filtered")
+    assert path["path_deviation_max_m"] <= 3e-3 and "branch_change" not in {w["kind"] for w in path["warnings"]}
+    assert "branch_change" in {w["kind"] for w in clock["warnings"]}
