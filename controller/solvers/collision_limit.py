@@ -71,9 +71,11 @@ def geom_speeds(m: mujoco.MjModel) -> Array:
 
 def listing_extension(m: mujoco.MjModel, step: float, band: float) -> Array:
     """(ngeom,) [m] how much further than d_i each geom's pairs are listed at a control period
-    `step` [s], `band` = d_i - d_s [m]: max(0, v_g step - band) (`geom_speeds`). A pair further
-    than d_i plus its geoms' extensions closes by at most v step in one step (v <= the sum of its
-    geoms' speed bounds) and so stays beyond d_s until its row is set; 0 wherever one step's
+    `step` [s], `band` = d_i - d_s [m]: max(0, v_g step - band) (`geom_speeds`). A pair of a
+    moving geom and a world-fixed one (the floor, an obstacle) further than d_i plus the moving
+    geom's extension closes by at most v_g step in one step, and so stays beyond d_s until its
+    row is set. For two moving geoms it is a heuristic: their relative speed is bounded by
+    v_1 + v_2, and the extensions cover that less two bands, not one. 0 wherever one step's
     travel is within the band (the UR5 at 500 Hz: at most 23 mm against 40)."""
     if step <= 0.0:
         return np.zeros(m.ngeom)
