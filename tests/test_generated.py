@@ -15,9 +15,11 @@ solver per scenario (cycled by the draw's hash: at least 5 of the 7 in every fam
 480 runs, and 240 plans. The families are separate tests so that pytest-xdist spreads them.
 
 Where a known failure remains, the check is narrowed to exactly that failure's condition, the
-excluded branch is counted and what still holds there is asserted (see KNOWN); each has its
-scenario in tests/scenarios/generated_*.toml and a strict xfail in
-tests/test_path_regressions.py. A new failure found here becomes such a scenario."""
+excluded branch is counted and what still holds there is asserted (see KNOWN); the one open
+failure has its scenario in tests/scenarios/generated_*.toml and a strict xfail in
+tests/test_path_regressions.py (the other exclusion is physics: with avoidance off a contact
+pushes a joint past its limit, and the run warns). A new failure found here becomes such a
+scenario."""
 
 from __future__ import annotations
 
@@ -166,14 +168,16 @@ def _check_family(kind: str) -> collections.Counter[str]:
     return seen
 
 
-# per family, the branches that run on this seed (each of them must: none goes vacuous)
+# per family, the branches that run on this seed (each of them must: none goes vacuous). The
+# KNOWN exclusions are counted, not required: whether a draw meets a known failure depends on
+# the MuJoCo version (on .ci/oldest's 3.11 neither does); each is pinned by its scenario's strict
+# xfail instead (tests/test_path_regressions.py), and its branch asserts what still holds.
 BRANCHES = {
-    "wrist_line": ("bound", "slowed", "avoidance", "blocked", "scaled_25hz", "rate_25", "rate_125", "rate_500"),
+    "wrist_line": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "shoulder_line": ("bound", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "spin": ("bound", "slowed", "no_bound", "off_path", "avoidance", "rate_25", "rate_125", "rate_500"),
     "tool_twist": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
-    "circle": ("bound", "slowed", "avoidance", "blocked", "collision", "limit_after_contact",
-               "off_path", "rate_25", "rate_125", "rate_500"),
+    "circle": ("bound", "slowed", "avoidance", "blocked", "collision", "off_path", "rate_25", "rate_125", "rate_500"),
     "tilt": ("bound", "avoidance", "blocked", "no_bound", "off_path", "rate_25", "rate_125", "rate_500"),
 }
 
