@@ -168,7 +168,7 @@ def test_rotation_sign_certificate_takes_each_branch() -> None:
 
 
 def test_reach_bounds_how_far_every_geom_point_moves() -> None:
-    """Distances._reach: between two configurations, no point within rbound of a geom's centre
+    """Distances.reach (collision_limit.geom_reach): between two configurations, no point within rbound of a geom's centre
     (its centre, its capsule axis's ends, its box's corners, points on its bounding sphere)
     moves farther than sum_j reach[g, j] |dq_j|; a geom fixed to the world has no reach. Both
     poses from mj_kinematics; steps from 1 mrad to 0.3 rad per joint (the bound is first order

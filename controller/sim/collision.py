@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..rotations import Array
+from ..solvers.collision_limit import geom_reach
 
 COLLISION_GROUP = 4  # the model's collision geoms; visual geoms are group 2
 REPORT_RANGE = 1.0  # [m] distances above this are reported as this
@@ -201,7 +202,7 @@ class Distances:
         self.size = m.geom_size.copy()
         self.half = np.where(kind == G.mjGEOM_CAPSULE, m.geom_size[:, 1], 0.0)
         self.radius = m.geom_size[:, 0].copy()
-        self.reach = _reach(m, self.rbound)
+        self.reach = geom_reach(m, self.rbound)
 
     def distance(self, g1: int, g2: int, fromto: Array | None = None) -> float:
         """Signed distance [m] of geoms g1, g2 at the current kinematics, up to REPORT_RANGE;
@@ -371,43 +372,6 @@ class Distances:
         measured = np.nan_to_num(dist, nan=np.inf).min(axis=1)
         np.minimum(clearance, measured, out=clearance)
         return clearance, dist
-
-
-def _reach(m: mujoco.MjModel, rbound: Array) -> Array | None:
-    """(ngeom, 6) [m]: reach[g, j] bounds, in every configuration, the distance from any point
-    within rbound[g] of geom g's centre to the axis of the hinge at qpos[j] (0 where the joint
-    does not move g). None (no bound) unless every joint is a hinge, at most one to a body,
-    and no plane moves.
-
-    Moving q along a straight line, such a point moves at |dp/ds| <= sum_j |dq_j| |p - a_j|,
-    a_j joint j's anchor. MuJoCo turns a body about its joint's anchor, at jnt_pos in the body
-    (the origin then at a - R jnt_pos), the body placed at body_pos and body_quat in its
-    parent: so the anchor of a body, seen from its parent's, is the fixed vector body_pos +
-    quat(body_quat) jnt_pos - jnt_pos(parent) in the parent's turning frame, and the geom's
-    centre the fixed geom_pos - jnt_pos in its body's. |p - a_j| is at most the sum of those
-    vectors' lengths from the geom up to joint j's body, plus rbound[g]."""
-    if any(m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt)) or np.any(m.body_jntnum > 1):
-        return None
-    planes = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
-    if any(m.body_weldid[m.geom_bodyid[g]] != 0 for g in planes):
-        return None
-
-    def anchor(b: int) -> Array:  # body b's joint anchor in its own frame (its origin without a joint)
-        return m.jnt_pos[m.body_jntadr[b]] if m.body_jntnum[b] else np.zeros(3)
-
-    reach = np.zeros((m.ngeom, 6))
-    for g in range(m.ngeom):
-        b = int(m.geom_bodyid[g])
-        below = float(np.linalg.norm(m.geom_pos[g] - anchor(b))) + float(rbound[g])  # from b's anchor to the point
-        while b:
-            if m.body_jntnum[b] and m.jnt_qposadr[m.body_jntadr[b]] < 6:
-                reach[g, int(m.jnt_qposadr[m.body_jntadr[b]])] = below
-            parent = int(m.body_parentid[b])
-            turned = np.empty(3)
-            mujoco.mju_rotVecQuat(turned, anchor(b), m.body_quat[b])
-            below += float(np.linalg.norm(m.body_pos[b] + turned - anchor(parent)))
-            b = parent
-    return reach
 
 
 def contacts(t: Array, dist: Array, labels: list[list[str]]) -> list[Contact]:

@@ -43,30 +43,57 @@ from ..rotations import Array
 MAX_PAIRS = 8  # rows of G: the nearest pairs within d_i that are constrained at one step
 
 
-def geom_speeds(m: mujoco.MjModel) -> Array:
-    """(ngeom,) [m/s] a bound on the speed of every point of each geom at any configuration with
-    each joint within its speed limit (the actuators' ctrlrange): sum_j qdot_max_j R_j over the
-    joints j of the geom's chain, R_j the distance along the chain from joint j's anchor to the
-    geom's centre plus its bounding radius (each leg is fixed in one body: the bound holds in every
-    configuration); 0 for geoms fixed to the world. Hinge joints only (the arm's)."""
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    vmax = np.abs(m.actuator_ctrlrange[:, 1])
-    speed_of = {int(m.actuator_trnid[a, 0]): float(vmax[a]) for a in range(m.nu)}
-    out = np.zeros(m.ngeom)
+def geom_reach(m: mujoco.MjModel, rbound: Array) -> Array | None:
+    """(ngeom, 6) [m]: reach[g, j] bounds, in every configuration, the distance from any point
+    within rbound[g] of geom g's centre to the axis of the hinge at qpos[j] (0 where the joint
+    does not move g). None (no bound) unless every joint is a hinge, at most one to a body,
+    and no plane moves.
+
+    Moving q along a straight line, such a point moves at |dp/ds| <= sum_j |dq_j| |p - a_j|,
+    a_j joint j's anchor. MuJoCo turns a body about its joint's anchor, at jnt_pos in the body
+    (the origin then at a - R jnt_pos), the body placed at body_pos and body_quat in its
+    parent: so the anchor of a body, seen from its parent's, is the fixed vector body_pos +
+    quat(body_quat) jnt_pos - jnt_pos(parent) in the parent's turning frame, and the geom's
+    centre the fixed geom_pos - jnt_pos in its body's. |p - a_j| is at most the sum of those
+    vectors' lengths from the geom up to joint j's body, plus rbound[g]."""
+    if any(m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt)) or np.any(m.body_jntnum > 1):
+        return None
+    planes = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    if any(m.body_weldid[m.geom_bodyid[g]] != 0 for g in planes):
+        return None
+
+    def anchor(b: int) -> Array:  # body b's joint anchor in its own frame (its origin without a joint)
+        return m.jnt_pos[m.body_jntadr[b]] if m.body_jntnum[b] else np.zeros(3)
+
+    reach = np.zeros((m.ngeom, 6))
     for g in range(m.ngeom):
         b = int(m.geom_bodyid[g])
-        point, reach, v = d.geom_xpos[g], float(m.geom_rbound[g]), 0.0
-        while b > 0:  # from the geom's body down to the world, each joint's anchor the next leg
-            for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
-                if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
-                    raise ValueError(f"geom_speeds: joint {j} is not a hinge")
-                reach += float(np.linalg.norm(d.xanchor[j] - point))
-                point = d.xanchor[j]
-                v += speed_of.get(j, math.inf) * reach
-            b = int(m.body_parentid[b])
-        out[g] = v
-    return out
+        below = float(np.linalg.norm(m.geom_pos[g] - anchor(b))) + float(rbound[g])  # from b's anchor to the point
+        while b:
+            if m.body_jntnum[b] and m.jnt_qposadr[m.body_jntadr[b]] < 6:
+                reach[g, int(m.jnt_qposadr[m.body_jntadr[b]])] = below
+            parent = int(m.body_parentid[b])
+            turned = np.empty(3)
+            mujoco.mju_rotVecQuat(turned, anchor(b), m.body_quat[b])
+            below += float(np.linalg.norm(m.body_pos[b] + turned - anchor(parent)))
+            b = parent
+    return reach
+
+
+def geom_speeds(m: mujoco.MjModel) -> Array:
+    """(ngeom,) [m/s] a bound on the speed of every point of each geom at any configuration with
+    each joint within its speed limit (the actuators' ctrlrange): sum_j qdot_max_j reach[g, j]
+    (`geom_reach` with the geoms' bounding radii); 0 for geoms fixed to the world."""
+    reach = geom_reach(m, m.geom_rbound)
+    if reach is None:
+        raise ValueError("geom_speeds: the model's joints must be hinges, one to a body, and no plane may move")
+    vmax = np.full(6, math.inf)  # an arm joint without an actuator has no speed limit
+    for a in range(m.nu):
+        adr = int(m.jnt_qposadr[m.actuator_trnid[a, 0]])
+        if adr < 6:
+            vmax[adr] = abs(float(m.actuator_ctrlrange[a, 1]))
+    with np.errstate(invalid="ignore"):  # inf x 0 (a joint that does not move the geom) is 0
+        return np.nan_to_num(reach * vmax, nan=0.0).sum(axis=1)
 
 
 def listing_extension(m: mujoco.MjModel, step: float, band: float) -> Array:
