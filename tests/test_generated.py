@@ -15,11 +15,11 @@ solver per scenario (cycled by the draw's hash: at least 5 of the 7 in every fam
 480 runs, and 240 plans. The families are separate tests so that pytest-xdist spreads them.
 
 Where a known failure remains, the check is narrowed to exactly that failure's condition, the
-excluded branch is counted and what still holds there is asserted (see KNOWN); the one open
-failure has its scenario in tests/scenarios/generated_*.toml and a strict xfail in
-tests/test_path_regressions.py (the other exclusion is physics: with avoidance off a contact
-pushes a joint past its limit, and the run warns). A new failure found here becomes such a
-scenario."""
+excluded branch is counted and what still holds there is asserted (see KNOWN). The one left is
+physics: with avoidance off a contact pushes a joint past its limit, and the run warns. A
+failure found here becomes a scenario in tests/scenarios/generated_*.toml with its test in
+tests/test_path_regressions.py (the 25 Hz wrist swing, once excluded here, is fixed: its
+scenario and test stay)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,6 @@ from hypothesis import HealthCheck, Phase, given, reject, seed, settings
 from controller import sim, solvers
 from controller.errors import ScenarioError
 from controller.sim.config import ChecksConfig
-from controller.solvers.base import Status
 from controller.studies import plan
 from controller.summary import metrics
 
@@ -55,9 +54,6 @@ KNOWN = {
     # position limit too; the limits are checked up to the first contact, after it the run
     # must warn of the crossing
     "limit_after_contact": "the contact itself (no scenario: physics, warned of)",
-    # at 25 Hz a wrist swing at the speed limits (status SCALED) in path timing: the held
-    # command leaves the arm further off the path than clock timing
-    "scaled_25hz": "generated_wrist_scaled_25hz.toml",
 }
 
 
@@ -135,7 +131,6 @@ def _check_family(kind: str) -> collections.Counter[str]:
         seen["planned"] += 1
         seen[f"solver_{solver}"] += 1
         clock, path = runs["clock"][2], runs["path"][2]
-        pbuf = runs["path"][1]
         rate = scn.controller.control_rate_hz
         dt = 1.0 / rate
         # avoidance holding the arm off the path (its rows set), or a contact: the path is not
@@ -154,12 +149,8 @@ def _check_family(kind: str) -> collections.Counter[str]:
         nominal, bound = rep.nominal_duration_s, rep.bound_duration_s
         if bound > nominal + 1e-6:
             seen["slowed"] += 1
-        status = pbuf.status[:pbuf.n]
         dev, dev_clock = path["path_deviation_max_m"], clock["path_deviation_max_m"]
-        if dev > dev_clock + DEV_TOL:
-            # only the known wrist swing at 25 Hz (the joint speed limits bound in path timing)
-            seen["scaled_25hz"] += 1
-            assert rate <= 25.0 and np.any(status == Status.SCALED), (where, dev, dev_clock)
+        assert dev <= dev_clock + DEV_TOL, (where, dev, dev_clock)
         envelope = bound + 0.5 * (bound - nominal) + 0.05 + dt  # plus one period: a duration counts whole steps
         duration = path["duration_s"]
         assert duration <= envelope, (where, duration, envelope)
@@ -169,9 +160,8 @@ def _check_family(kind: str) -> collections.Counter[str]:
 
 
 # per family, the branches that run on this seed (each of them must: none goes vacuous). The
-# KNOWN exclusions are counted, not required: whether a draw meets a known failure depends on
-# the MuJoCo version (on .ci/oldest's 3.11 neither does); each is pinned by its scenario's strict
-# xfail instead (tests/test_path_regressions.py), and its branch asserts what still holds.
+# KNOWN exclusion is counted, not required: whether a draw meets it depends on the MuJoCo
+# version (on .ci/oldest's 3.11 none does); its branch asserts what still holds.
 BRANCHES = {
     "wrist_line": ("bound", "slowed", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),
     "shoulder_line": ("bound", "avoidance", "blocked", "rate_25", "rate_125", "rate_500"),

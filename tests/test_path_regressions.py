@@ -132,20 +132,20 @@ def test_a_path_ending_between_two_control_steps_is_within_the_envelope() -> Non
 WRIST_SCALED = "generated_wrist_scaled_25hz"
 
 
-@pytest.mark.xfail(strict=True, reason="at 25 Hz the wrist swings at its speed limit in path timing (SCALED), s_dot falls "
-                   "from 1 to 0.02 in five steps and each held 40 ms command leaves the arm 2.2-2.5 mm off the path "
-                   "against 1.1-1.2 mm in clock timing, which changes IK branch instead (qp 1.84 against 1.51 mm)")
-@pytest.mark.parametrize("solver", ["filtered", "dls"])  # sdls: 2.42 against 1.49 mm, within the 1 mm
+@pytest.mark.parametrize("solver", ["filtered", "dls", "dls-sigma", "dls-manipulability", "sdls", "qp"])
 def test_a_wrist_swing_at_25_hz_is_no_further_off_in_path_timing(solver: str) -> None:
+    """Was a strict xfail (2.2-2.5 mm against clock timing's 1.1-1.2 mm): each 40 ms command was
+    held at the planned speed of the step's start. The lead now holds the speed of its middle
+    (timing/servo.py): 1.77-1.93 mm, qp 0.99 mm (clock 1.11-1.91, qp 1.51), 2026-12-22."""
     _, _, path = _run_with(WRIST_SCALED, "path", solver)
     _, _, clock = _run_with(WRIST_SCALED, "clock", solver)
     assert path["path_deviation_max_m"] <= clock["path_deviation_max_m"] + 1e-3
 
 
 def test_a_wrist_swing_at_25_hz_keeps_its_branch_in_path_timing_and_warns_in_clock_timing() -> None:
-    """What the open failure keeps: path timing stays on the start's branch, within 3 mm of the
-    path; clock timing's smaller deviation comes with a branch change, which it reports."""
+    """Path timing stays on the start's branch, within 2.5 mm of the path (1.79 mm); clock
+    timing's 1.18 mm comes with a branch change, which it reports."""
     _, _, path = _run_with(WRIST_SCALED, "path", "filtered")
     _, _, clock = _run_with(WRIST_SCALED, "clock", "filtered")
-    assert path["path_deviation_max_m"] <= 3e-3 and "branch_change" not in {w["kind"] for w in path["warnings"]}
+    assert path["path_deviation_max_m"] <= 2.5e-3 and "branch_change" not in {w["kind"] for w in path["warnings"]}
     assert "branch_change" in {w["kind"] for w in clock["warnings"]}

@@ -39,7 +39,6 @@ def test_s_dot_stays_in_range_and_changes_by_at_most_s_ddot_max_dt():
         arrays["e"][...] = rng.normal(size=6) * 2e-3
         arrays["qdot"][...] = rng.normal(size=6) * 5.0
         step.reference()
-        step.feed()
         done = step.finish()
         n += 1
     assert done

@@ -38,9 +38,10 @@ def test_path_timing_stays_on_the_path_within_the_limits_near_the_bound(name, so
     info, buf, s = _run(name, solver)
     n = buf.n
     assert s["completed"], s["stop_reason"]
-    # issue 25's floors: 0.25 mm and 1 mrad (the servo's lead removes the lag that left 0.46 mm)
-    assert s["path_deviation_max_m"] <= 0.25e-3
-    assert s["path_rot_deviation_max_rad"] <= 1e-3
+    # issue 25's floors were 0.25 mm and 1 mrad (the lag that left 0.46 mm); the lead (servo's
+    # lag and the hold's, timing/servo.py) leaves 0.003-0.013 mm and 0.02-0.04 mrad (2026-12-22)
+    assert s["path_deviation_max_m"] <= 0.05e-3
+    assert s["path_rot_deviation_max_rad"] <= 0.2e-3
     vmax, amax = np.asarray(info.velocity_limit), np.asarray(info.acceleration_limit)
     assert np.all(np.abs(buf.qdot_cmd[:n]) <= vmax * (1 + 1e-12))
     assert np.all(np.abs(buf.qd[:n]) <= 1.05 * vmax)

@@ -88,7 +88,8 @@ def finish(st: Setup, done: Stepped) -> None:
 
 def _branch_changes(st: Setup, buf: RunBuffers) -> list[dict[str, object]]:
     """sim/verdicts.branch_changes against the joint path at each step's s: the plan's in path
-    timing; in clock timing the joint path is made (0.3-0.6 s) only when the arm's labels
+    timing where it planned one; otherwise (clock timing, or a plan feasible at the scripted
+    timing, which keeps no joint path) the joint path is made only when the arm's labels
     changed at all."""
     n = buf.n
     if n < 2:
@@ -100,7 +101,7 @@ def _branch_changes(st: Setup, buf: RunBuffers) -> list[dict[str, object]]:
     if not np.any((held != 0.0) & (held != first)):
         return []  # the arm kept every label it had: nothing to compare
     s = buf.s[:n]
-    if st.plan is not None:
+    if st.plan is not None and not st.plan.feasible_at_nominal:
         rows = st.plan.reference(s / st.dt)
         q_path = rows[:, slice(*path_law.COLUMNS["q"])].copy()
         fed = np.asarray(st.plan.feed)[np.minimum((s / st.dt).astype(int), len(st.plan.feed) - 1)] > 0.0

@@ -47,8 +47,12 @@ def run(scn: Scenario, solver: str | None = None, params: Any = None, *, stop_ch
 def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every: int = 0) -> Stepped:
     """Run the control steps of `st` until the path's end (or a stop), writing rows into
     `st.buf` and the outcome into `st.info`."""
-    scn, arm, buf, info, plan, name = st.scenario, st.arm, st.buf, st.info, st.plan, st.solver_name
-    ctl, dt, max_steps = scn.controller, st.dt, len(buf.t)
+    scn, arm, buf, info, name = st.scenario, st.arm, st.buf, st.info, st.solver_name
+    # a plan feasible at the scripted timing has s_dot = 1 and nothing fed forward: clock
+    # timing's loop, step for step
+    plan = st.plan if st.plan is not None and not st.plan.feasible_at_nominal else None
+    ctl, dt = scn.controller, st.dt
+    max_steps = len(buf.t) if plan is not None else len(st.path_p)
     # A step is recorded as two row copies: the arm's sensor block (q, qd, tool pose: MuJoCo
     # fills it) and `row`, where the law writes e and v, mj_jacSite writes J and the solver's
     # qdot and damping are copied. The solver's scalars go into Python lists (Stepped).
@@ -84,17 +88,18 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     # planned acceleration needs (ideal interface: the model's servo).
     lead: Any = None
     if plan is not None:
-        servo = None if robot is not None else path_step.Servo(m, d, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
+        servo = None if robot is not None else path_step.Servo(m, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
         pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl,
                                    e=law.e, qdot=qdot, servo=servo,
                                    solver_keeps_limits=bool(getattr(st.solver, "keeps_speed_and_acceleration", False)))
-        reference, feed, finish_step = pstep.reference, pstep.feed, pstep.finish
+        reference, finish_step = pstep.reference, pstep.finish
         ref_p, ref_q, ref_v = pstep.ref_p, pstep.ref_q, pstep.ref_v
         out.u, out.s_dot = pstep.u_log, pstep.sd_log
         lead = pstep.lead if servo is not None else None
     add, minimum, maximum = np.add, np.minimum, np.maximum
     vmax = np.asarray(st.limits.velocity, float)
     neg_vmax = -vmax
+    v_ok = float(vmax.min()) * (1.0 - 1e-9)
     done = False  # path timing: the path's end reached
     n = 0
     rows_at = rows_every if on_rows is not None and rows_every > 0 else -1  # -1: never
@@ -114,9 +119,8 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
                     res = solve(J, v, q_ctl)
                     copyto(qdot, res.qdot)
                 else:
-                    reference()
+                    prior = reference()
                     v = twist(ref_p, ref_q, ref_v)
-                    prior = feed()
                     res = solve(J, v, q_ctl, prior)
                     copyto(qdot, res.qdot)
                     done = finish_step(res.status)  # guards qdot (the row's) in place
@@ -138,8 +142,9 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
                     copyto(ctrl, qdot)
                 else:  # path timing: the servo's lead on top of the command, within the speed limits
                     add(qdot, lead, out=ctrl)
-                    minimum(ctrl, vmax, out=ctrl)
-                    maximum(ctrl, neg_vmax, out=ctrl)
+                    if not norm(ctrl) <= v_ok:  # |x|_2 below the smallest limit: every joint within its own
+                        minimum(ctrl, vmax, out=ctrl)
+                        maximum(ctrl, neg_vmax, out=ctrl)
                 step2(m, d)
                 for _ in more:
                     mj_step(m, d)

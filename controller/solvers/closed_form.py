@@ -28,6 +28,8 @@ from .linalg import SVD
 from .safety import Safety, SafetyParams
 from .weights import WeightedParams, weight_vector
 
+mul_mat_vec = mujoco.mju_mulMatVec  # a plain C loop: numpy's dot of a (6, 6) goes through BLAS
+
 
 @dataclass(frozen=True)
 class ClosedFormParams(WeightedParams, SafetyParams):
@@ -82,9 +84,9 @@ class ClosedForm:
         svd, safety = self.svd, self.safety
         svd.reset()
         if prior is not None:  # the core solves what the prior leaves: v - J prior
-            mujoco.mju_mulMatVec(self._jp, J, prior)
-            mujoco.mju_sub(self._vr, v, self._jp)
-            v = self._vr
+            jp = self._jp
+            mul_mat_vec(jp, J, prior)
+            v = np.subtract(v, jp, out=self._vr)
         if self.unweighted:
             Jw, vw = J, v
             if safety.approach:  # it edits v_w in place: work on our copy, never the caller's v
@@ -98,7 +100,7 @@ class ClosedForm:
             safety.slow(J, Jw, vw, svd, r)
         self._core(Jw, vw, r)
         if prior is not None:
-            mujoco.mju_addTo(r.qdot, prior)
+            np.add(r.qdot, prior, out=r.qdot)
         if self._limit is not None:
             self._limit.constraint(q, J, self._G, self._h)
             if self._limit.active and slow_approach(self._G, self._h, r.qdot):
