@@ -64,8 +64,8 @@ def figure(path: Path, solver: str = "dls-sigma") -> None:
         info, buf, s = run(name, solver, timing)
         n = buf.n
         t = buf.t[:n]
-        label = (f"{timing} timing: {s['path_deviation_max_m'] * 1e3:.2f} mm, "
-                 f"{s['path_rot_deviation_max_rad'] * 1e3:.1f} mrad off the path, {s['duration_s']:.2f} s")
+        label = (f"{timing} timing: {s['path_deviation_max_m'] * 1e3:.3g} mm, "
+                 f"{s['path_rot_deviation_max_rad'] * 1e3:.3g} mrad off the path, {s['duration_s']:.2f} s")
         ax[0].plot(t, buf.path_error[:n] * 1e3, color=color, label=label)
         ax[1].plot(t, buf.s_dot[:n], color=color, label=f"{timing} timing")
         ax[2].plot(t, np.abs(buf.qdot_cmd[:n]).max(axis=1), color=color, label=f"{timing} timing")

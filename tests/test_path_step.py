@@ -12,6 +12,11 @@ from controller.timing import step as path_step
 RNG_SEED = 7
 
 
+def _no_twist(p_d: np.ndarray, conj_q_d: np.ndarray, v_d: np.ndarray, scale: float) -> np.ndarray:
+    """The control law's place: the test drives e itself."""
+    return v_d
+
+
 def _plan(rng: np.random.Generator, n: int = 200) -> law.Plan:
     """A random plan: table rows, slopes, a planned s_dot in [S_DOT_MIN, 1] (1 over a stretch),
     fed forward on about two thirds of the grid."""
@@ -26,7 +31,7 @@ def _plan(rng: np.random.Generator, n: int = 200) -> law.Plan:
 
 def _bound(plan: law.Plan, amax: np.ndarray | None) -> tuple[path_step.PathStep, dict[str, np.ndarray]]:
     arrays = {"q": np.zeros(6), "e": np.zeros(6), "qdot": np.zeros(6)}
-    step = path_step.PathStep(plan, np.full(6, np.pi), amax, 10.0, plan.dt, **arrays)
+    step = path_step.PathStep(plan, np.full(6, np.pi), amax, 10.0, plan.dt, twist=_no_twist, **arrays)
     return step, arrays
 
 
@@ -52,4 +57,4 @@ def test_arrays_the_step_cannot_bind_are_refused():
     plan = _plan(np.random.default_rng(0))
     with pytest.raises(ValueError, match="q must be a C-contiguous float64 array"):
         path_step.PathStep(plan, np.full(6, np.pi), None, 10.0, plan.dt, q=np.zeros((2, 6)).T[0], e=np.zeros(6),
-                           qdot=np.zeros(6))
+                           qdot=np.zeros(6), twist=_no_twist)

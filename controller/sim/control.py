@@ -25,7 +25,8 @@ class ControlLaw:
 
     `twist(p_d, conj_quat_d, v_d)` (target position (3,), conjugate of the target orientation
     (4,), target twist (6,)) writes the error e (6,) into `out[:6]` and the commanded twist v
-    (6,) into `out[6:]`, and returns the view of v. It runs once per control step and allocates nothing; its arrays are bound
+    (6,) into `out[6:]`, and returns the view of v; `twist_scaled(p_d, conj_quat_d, v_d, s)`
+    takes the target twist as s * v_d. It runs once per control step and allocates nothing; its arrays are bound
     as closure variables, because attribute lookups per call would cost as much as the
     arithmetic.
     """
@@ -37,12 +38,13 @@ class ControlLaw:
         if self.out.shape != (12,):
             raise ValueError("out must have shape (12,)")
         self.e, self.v = self.out[:6], self.out[6:]
-        self.twist = self._bind(p, quat_conj)
+        self.twist, self.twist_scaled = self._bind(p, quat_conj)
 
-    def _bind(self, p: Array, quat_conj: Array) -> Callable[[Array, Array, Array], Array]:
+    def _bind(self, p: Array, quat_conj: Array) -> tuple[Callable[[Array, Array, Array], Array],
+                                                          Callable[[Array, Array, Array, float], Array]]:
         e, v, K = self.e, self.v, self.K
         e_p, e_r = e[:3], e[3:]
-        subtract, multiply, add, sub_quat = np.subtract, np.multiply, np.add, mujoco.mju_subQuat
+        subtract, multiply, add, add_to_scl, sub_quat = np.subtract, np.multiply, np.add, mujoco.mju_addToScl, mujoco.mju_subQuat
 
         def twist(p_d: Array, conj_quat_d: Array, v_d: Array) -> Array:
             subtract(p_d, p, out=e_p)
@@ -51,4 +53,12 @@ class ControlLaw:
             add(v, v_d, out=v)
             return v
 
-        return twist
+        def twist_scaled(p_d: Array, conj_quat_d: Array, v_d: Array, scale: float) -> Array:
+            """The same with the feed-forward scale * v_d (path timing: v_d per unit s_dot)."""
+            subtract(p_d, p, out=e_p)
+            sub_quat(e_r, quat_conj, conj_quat_d)
+            multiply(e, K, out=v)
+            add_to_scl(v, v_d, scale)
+            return v
+
+        return twist, twist_scaled

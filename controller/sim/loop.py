@@ -77,7 +77,7 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     out = Stepped(0, [True] * max_steps, [0] * max_steps, [0.0] * max_steps, [1.0] * max_steps, [0] * max_steps)
     l_ok, l_status, l_damping, l_alpha, l_iter = out.ok, out.status, out.damping, out.alpha, out.iterations
     b_time = buf.solve_time_us
-    solve, twist = st.solver.solve, law.twist
+    solve, twist, law_v = st.solver.solve, law.twist, law.v
     step1, step2, mj_step, jac = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
     norm, copyto, isfinite = mujoco.mju_norm, np.copyto, math.isfinite
     more = range(st.substeps - 1)
@@ -90,10 +90,9 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     if plan is not None:
         servo = None if robot is not None else path_step.Servo(m, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
         pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl,
-                                   e=law.e, qdot=qdot, servo=servo,
+                                   e=law.e, qdot=qdot, twist=law.twist_scaled, servo=servo,
                                    solver_keeps_limits=bool(getattr(st.solver, "keeps_speed_and_acceleration", False)))
         reference, finish_step = pstep.reference, pstep.finish
-        ref_p, ref_q, ref_v = pstep.ref_p, pstep.ref_q, pstep.ref_v
         out.u, out.s_dot = pstep.u_log, pstep.sd_log
         lead = pstep.lead if servo is not None else None
     add, minimum, maximum = np.add, np.minimum, np.maximum
@@ -119,9 +118,8 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
                     res = solve(J, v, q_ctl)
                     copyto(qdot, res.qdot)
                 else:
-                    prior = reference()
-                    v = twist(ref_p, ref_q, ref_v)
-                    res = solve(J, v, q_ctl, prior)
+                    prior = reference()  # the law's twist on the reference too, into law_v
+                    res = solve(J, law_v, q_ctl, prior)
                     copyto(qdot, res.qdot)
                     done = finish_step(res.status)  # guards qdot (the row's) in place
             except Exception as exc:  # any solver bug becomes a clean stop

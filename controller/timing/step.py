@@ -1,9 +1,9 @@
 """Path timing's per-step work (the method: law.py), as two calls around the control law and
 the solver:
 
-    prior = step.reference()           # ref: the plan's row at u = s / dt, its twist x s_dot;
-                                       # qff, the planned joint velocity (None where nothing is planned)
-    v = twist(step.ref_p, step.ref_q, step.ref_v)
+    prior = step.reference()           # the plan's row at u = s / dt, the control law's twist
+                                       # on it (into the law's v); qff, the planned joint
+                                       # velocity (None where nothing is planned)
     solve(J, v, q, prior)              # the total command, every limit of the solver on it
     done = step.finish(res.status)     # the guard, u and s_dot logged, the next ones; the servo lead
 
@@ -50,7 +50,8 @@ class PathStep:
     [rad/s], acceleration limits amax (6,) [rad/s^2] or None, position gain kq [1/s] of the
     joint-space feedback, control period dt [s]; bound to the arrays it reads and writes every
     step: q (6,) [rad] the measured joints, e (6,) the law's error, qdot (6,) the solver's
-    result (guarded in place).
+    result (guarded in place); twist(p_d, conj_q_d, v_d, s) the control law's (ControlLaw.
+    twist_scaled: its v_d is the path's twist per unit s_dot).
 
     servo: a `Servo` for the lead (servo.py), its terms made here on the plan's samples; zero
     where nothing is planned. The actuators get qdot + lead clipped to the speed limits (the
@@ -60,7 +61,7 @@ class PathStep:
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
     def __init__(self, plan: law.Plan, vmax: Array, amax: Array | None, kq: float, dt: float, *, q: Array,
-                 e: Array, qdot: Array, servo: Servo | None = None,
+                 e: Array, qdot: Array, twist: Callable[[Array, Array, Array, float], Array], servo: Servo | None = None,
                  solver_keeps_limits: bool = False) -> None:
         self.table, self.slope = plan.table, plan.slope
         self.plan_sd, self.plan_feed = plan.s_dot, plan.feed
@@ -73,7 +74,7 @@ class PathStep:
         else:
             self.prof_u, self.prof_sd = np.arange(len(plan.s_dot), dtype=float), np.asarray(plan.s_dot, float)
             self.prof_joints, self.prof_feed = plan.table[:, 13:25], np.asarray(plan.feed, float)
-        self.servo = servo
+        self.servo, self.twist = servo, twist
         self.q, self.e, self.qdot = q, e, qdot
         self.qff = np.zeros(6)
         self.lead = np.zeros(6)
@@ -143,14 +144,15 @@ class PathStep:
         c = law.COLUMNS
         self.ref_p, self.ref_q, self.ref_v = (ref[slice(*c[k])] for k in ("p", "quat_conj", "twist"))
         ref_v, ref_vp, ref_qp, ref_kqq = self.ref_v, self.ref_v[:3], ref[13:19], ref[19:25]
-        q, qdot, e = self.q, self.qdot, self.e
+        q, qdot, e, twist = self.q, self.qdot, self.e, self.twist
+        ref_p, ref_q = self.ref_p, self.ref_q
         e_p, e_r = e[:3], e[3:]
         qff, prev, dq, t, rate = self.qff, np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6)
         inv_v, inv_da, v_ok, a_ok, accel, guarded = self.inv_v, self.inv_da, self.v_ok, self.a_ok, self.accel, self.guarded
         u_log, sd_log, u_end, kq, inv_dt = self.u_log, self.sd_log, self.u_end, self.kq, 1.0 / self.dt
         lag_p2, lag_r2, sd_min, dsd = self.lag_p ** 2, self.lag_r ** 2, self.sd_min, self.dsd
         lag_max2 = max(lag_p2, lag_r2)
-        limit_status = LIMIT_STATUSES
+        limit_status = [x in LIMIT_STATUSES for x in range(max(Status) + 1)]  # indexed by status: no enum hash a step
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
         add_scl, add_to_scl, dot, mul_t = mujoco.mju_addScl, mujoco.mju_addToScl, mujoco.mju_dot, mujoco.mju_mulMatTVec
         lead, srv = self.lead, self.servo is not None
@@ -166,8 +168,7 @@ class PathStep:
             while j < last and ut[j + 1] <= u:
                 j += 1
             add_scl(ref, tab[j], tslope[j], u - ut[j])
-            if sd != 1.0:
-                scl(ref_v, ref_v, sd)
+            twist(ref_p, ref_q, ref_v, sd)
             fed = pfeed[j]
             if not fed:
                 return None
@@ -207,7 +208,8 @@ class PathStep:
             if fed:
                 # the position error across the path (behind or ahead along it is timing, which
                 # the feedback catches up; across it the arm is leaving the path), squared:
-                # |e_cross|^2 = |e_p|^2 - (e_p . v)^2 / |v|^2; not needed while |e| is below
+                # |e_cross|^2 = |e_p|^2 - (e_p . v)^2 / |v|^2 (v the path's direction, its twist per
+                # unit s_dot); not needed while |e| is below
                 # both thresholds (|e_cross| <= |e_p|)
                 if dot(e, e) * lag_max2 > 1.0:
                     vt2, ep2 = dot(ref_vp, ref_vp), dot(e_p, e_p)
@@ -220,15 +222,21 @@ class PathStep:
                 if ratio > 1.0:
                     target = min(target, sd / ratio)
                 # the fraction of the planned rate q'(s) s_dot the command carries where a limit bound
-                if ratio > 1.0 or status in limit_status:
+                if ratio > 1.0 or limit_status[status]:
                     scl(rate, ref_qp, sd)
                     r2 = dot(rate, rate)
                     if r2 > PROGRESS_SPEED * PROGRESS_SPEED:
                         progress = dot(qdot, rate) / r2
                         if progress < PROGRESS_MIN:
                             target = min(target, sd * max(progress, 0.0))
-            target = max(target, sd_min)
-            sd_next = min(max(target, sd - dsd), sd + dsd, 1.0)
+            # within [S_DOT_MIN, 1] and S_DDOT_MAX dt of s_dot (comparisons: no builtin calls)
+            sd_next = target if target > sd_min else sd_min
+            if sd_next < sd - dsd:
+                sd_next = sd - dsd
+            elif sd_next > sd + dsd:
+                sd_next = sd + dsd
+            if sd_next > 1.0:
+                sd_next = 1.0
             if srv:
                 if fed:  # servo.py: E s_dot'^2 + B s_ddot + C s_dot + R
                     w[0], w[1], w[2] = sd_next * sd_next, (sd_next - sd) * inv_dt, sd
@@ -236,7 +244,9 @@ class PathStep:
                 else:
                     lead.fill(0.0)
             sd = sd_next
-            u = min(u + sd_next, u_end)
+            u += sd_next
+            if u > u_end:
+                u = u_end
             return False
 
         return reference, finish
