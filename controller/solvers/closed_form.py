@@ -105,21 +105,26 @@ class ClosedForm:
             self._limit.constraint(q, J, self._G, self._h)
             if self._limit.active and slow_approach(self._G, self._h, r.qdot):
                 r.status = Status.SLOWED
+        capped = False
         if (safety.uniform or (self._limit is not None and self._limit.active)) and r.ok:
             # with collision rows set, always within the speed limits: the actuators would clip
             # each joint alone, and the clipped command need not hold the rows (scaling does)
             safety.cap(r)
+            capped = True
         if safety.accel:
             safety.limit_change(r)
+            capped = capped and r.status != Status.ACCEL  # prev + the scaled change: within +-vmax to rounding only
             # the rows win over the acceleration window (as in qp): a change scaled toward the
             # last command may approach an obstacle faster than the damper allows
             if self._limit is not None and self._limit.active and slow_approach(self._G, self._h, r.qdot):
                 r.status = Status.RELAXED
+                capped = False
         if safety.position:
             rows = self._limit is not None and self._limit.active
             if rows:
                 np.copyto(self._pre_box, r.qdot)
-            safety.keep_position(q, r)
+            # the cap the last change (no window scaling, no rows after it): within +-vmax exactly
+            safety.keep_position(q, r, capped)
             if rows and r.status == Status.LIMITED:
                 self._rows_past_the_box(q, r, safety)
         if safety.accel:  # the next window is about the command sent, position clip included

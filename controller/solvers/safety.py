@@ -161,8 +161,11 @@ class Safety:
                 r.status = Status.SCALED
 
     def _bind_keep_position(self, p: SafetyParams, context: Context) -> Callable[[Array, SolverResult], None]:
-        """`keep_position(q, r)`: clip r.qdot to the position-limit box at q (6,) [rad] (see the
-        module docstring). A closure over its arrays: it runs every step."""
+        """`keep_position(q, r, capped=False)`: clip r.qdot to the position-limit box at q (6,)
+        [rad] (see the module docstring); `capped`: the caller knows every |qdot_i| within its
+        speed limit exactly (the uniform cap was the last change), so that where q is far
+        enough from every limit for the box to hold +-vmax nothing is left to test. A closure
+        over its arrays: it runs every step."""
         lim = context.limits
         lower, upper = np.asarray(lim.lower, float), np.asarray(lim.upper, float)
         # the margin at most a quarter of the range, as qp's box (a narrower range keeps a box)
@@ -184,11 +187,11 @@ class Safety:
         vlist, neg_vlist = self.vmax.tolist(), (-self.vmax).tolist()
         lt, le = operator.lt, operator.le  # map() over them runs the six comparisons in C
 
-        def keep_position(q: Array, r: SolverResult) -> None:
+        def keep_position(q: Array, r: SolverResult, capped: bool = False) -> None:
             qdot = r.qdot
             ql = q.tolist()
             if all(map(lt, safe_lo, ql)) and all(map(lt, ql, safe_hi)):
-                if norm(qdot) <= norm_ok:
+                if capped or norm(qdot) <= norm_ok:
                     return  # the box cannot bind (the common case)
                 ql = qdot.tolist()
                 if all(map(le, neg_vlist, ql)) and all(map(le, ql, vlist)):
