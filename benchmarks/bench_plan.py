@@ -22,10 +22,10 @@ import numpy as np
 
 from controller import scenario
 from controller.scenario import resources
-from controller.sim.setup import prepare
-from controller.studies import plan
 from controller.sim.arm import STATE_COLUMNS
 from controller.sim.control import ControlLaw
+from controller.sim.setup import prepare
+from controller.studies import plan
 from controller.timing import law
 from controller.timing import step as path_step
 

@@ -24,8 +24,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..rotations import Array
 from .base import Context, SolverResult, Status, param
 from .closed_form import ClosedForm, DampedParams
@@ -63,7 +61,7 @@ class DLSManipulability(ClosedForm):
             # sigma_1^2 / sigma_min^2), which near sigma_min = 0 moves lambda by ~1e-8 lambda_max
             # sigma_1^6 / w0; the LU's is ~u kappa.
             lu, _, info = lapack().dgetrf(Jw)
-            w = abs(float(np.prod(np.diag(lu)))) if info == 0 else 0.0
+            w = abs(math.prod(lu.diagonal().tolist())) if info == 0 else 0.0
         lam = manipulability_damping(w, self.lmax, self.w0)
         if lam == 0.0 and full:
             if r.damping:  # zero damping already recorded (damping_dir too) unless the last step was damped

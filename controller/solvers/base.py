@@ -65,7 +65,7 @@ class SolverResult:
     def set_damping(self, lam: float) -> None:
         """Record one uniform damping lambda [m]."""
         self.damping = lam
-        self.damping_dir[:] = lam
+        self.damping_dir.fill(lam)
 
 
 class Solver(Protocol):

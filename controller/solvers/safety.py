@@ -160,7 +160,7 @@ class Safety:
             if r.status == Status.OK or r.status == Status.SLOWED:
                 r.status = Status.SCALED
 
-    def _bind_keep_position(self, p: SafetyParams, context: Context) -> Callable[[Array, SolverResult], None]:
+    def _bind_keep_position(self, p: SafetyParams, context: Context) -> Callable[..., None]:
         """`keep_position(q, r, capped=False)`: clip r.qdot to the position-limit box at q (6,)
         [rad] (see the module docstring); `capped`: the caller knows every |qdot_i| within its
         speed limit exactly (the uniform cap was the last change), so that where q is far

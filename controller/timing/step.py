@@ -101,7 +101,7 @@ class PathStep:
         self.reference, self.finish = self._calls()
 
 
-    def _table(self) -> tuple[list[float], Array, Array, Array, Array]:
+    def _table(self) -> tuple[Array, Array, Array, Array, Array]:
         """One table for the step, on the union of the nominal grid and the plan's samples (u
         increasing): rows [the reference (law.COLUMNS p, quat_conj, twist) | q' | kq q | the
         lead's terms (servo.ROWS x 6, with a servo)], each part linear between its own samples
