@@ -149,3 +149,26 @@ def test_a_wrist_swing_at_25_hz_keeps_its_branch_in_path_timing_and_warns_in_clo
     _, _, clock = _run_with(WRIST_SCALED, "clock", "filtered")
     assert path["path_deviation_max_m"] <= 2.5e-3 and "branch_change" not in {w["kind"] for w in path["warnings"]}
     assert "branch_change" in {w["kind"] for w in clock["warnings"]}
+
+
+CIRCLE_BAND = "generated_circle_band_25hz"
+
+
+@pytest.mark.xfail(strict=True, reason="open (found on seed 27): at 25 Hz the lead's hold term carries the elbow 5.9 "
+                   "mrad past its limit between the steps where the box clips (the scenario file)")
+def test_an_unreachable_circle_at_25_hz_keeps_the_elbow_within_its_range_in_path_timing() -> None:
+    info, buf, _ = _run_with(CIRCLE_BAND, "path", "filtered")
+    n = buf.n
+    hi = np.asarray(info.joint_upper)
+    assert np.max(buf.q[:n] - hi) <= 2e-3
+
+
+def test_an_unreachable_circle_at_25_hz_warns_of_the_crossing_and_clock_timing_keeps_the_range() -> None:
+    """What holds in the open case: a crossing in path timing is warned of, clock timing's elbow
+    stays within the tolerance, and both say they are off the path."""
+    info, buf, path = _run_with(CIRCLE_BAND, "path", "filtered")
+    cinfo, cbuf, clock = _run_with(CIRCLE_BAND, "clock", "filtered")
+    hi = np.asarray(info.joint_upper)
+    assert np.max(buf.q[:buf.n] - hi) <= 2e-3 or "position_limit_crossed" in {w["kind"] for w in path["warnings"]}
+    assert np.max(cbuf.q[:cbuf.n] - hi) <= 2e-3
+    assert "off_path" in {w["kind"] for w in path["warnings"]} and "off_path" in {w["kind"] for w in clock["warnings"]}

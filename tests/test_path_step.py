@@ -58,3 +58,41 @@ def test_arrays_the_step_cannot_bind_are_refused():
     with pytest.raises(ValueError, match="q must be a C-contiguous float64 array"):
         path_step.PathStep(plan, np.full(6, np.pi), None, 10.0, plan.dt, q=np.zeros((2, 6)).T[0], e=np.zeros(6),
                            qdot=np.zeros(6), twist=_no_twist)
+
+
+class _Rows:
+    """The solver's collision rows as the step sees them: only their `active` count."""
+
+    active = 0
+
+
+def test_the_lead_is_withheld_where_a_position_limit_or_a_collision_pair_holds_the_command():
+    """wrist_singularity's plan with the servo: past its start the lead is nonzero where fed; it
+    is exactly zero in a step whose status is LIMITED, SLOWED or RELAXED and in one where a
+    collision pair is active, and back in the next free step."""
+    from controller import scenario
+    from controller.sim.control import ControlLaw
+    from controller.sim.setup import prepare
+    from controller.solvers.base import Status
+
+    st = prepare(scenario.load("wrist_singularity", {"controller.timing": "path"}, solver="dls"))
+    m = st.arm.model
+    law_ = ControlLaw(10.0, 10.0, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+    rows = _Rows()
+    step = path_step.PathStep(st.plan, st.limits.velocity, st.limits.acceleration, 10.0, st.dt, q=np.zeros(6),
+                              e=law_.e, qdot=np.zeros(6), twist=law_.twist_scaled, rows=rows,
+                              servo=path_step.Servo(m, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy()))
+    seen = {"free": 0, "held": 0}
+    for k in range(2000):
+        prior = step.reference()
+        rows.active = 1 if k % 7 == 3 else 0
+        status = (Status.LIMITED, Status.SLOWED, Status.RELAXED)[k % 3] if k % 5 == 1 else Status.OK
+        step.finish(int(status))
+        if prior is None or k < 50:
+            continue
+        if rows.active or status != Status.OK:
+            assert np.all(step.lead == 0.0), (k, status, rows.active)
+            seen["held"] += 1
+        elif np.any(step.lead != 0.0):
+            seen["free"] += 1
+    assert seen["held"] > 100 and seen["free"] > 1000, seen

@@ -90,7 +90,7 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     if plan is not None:
         servo = None if robot is not None else path_step.Servo(m, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
         pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl,
-                                   e=law.e, qdot=qdot, twist=law.twist_scaled, servo=servo,
+                                   e=law.e, qdot=qdot, twist=law.twist_scaled, servo=servo, rows=st.rows,
                                    solver_keeps_limits=bool(getattr(st.solver, "keeps_speed_and_acceleration", False)))
         reference, finish_step = pstep.reference, pstep.finish
         out.u, out.s_dot = pstep.u_log, pstep.sd_log

@@ -46,6 +46,7 @@ class Setup:
     buf: RunBuffers
     info: RunInfo
     q0: Array  # (6,) [rad] the start configuration
+    rows: CollisionLimit | None = None  # the solver's collision rows (avoidance on), their `active` count per step
 
 
 def joint_limits(scn: Scenario, arm: Arm) -> solvers.JointLimits:
@@ -115,8 +116,10 @@ def prepare(scn: Scenario, solver: str | None = None, params: Any = None) -> Set
     ctl = scn.controller
     dt = 1.0 / ctl.control_rate_hz
     solver_obj = solvers.make(name, params, solvers.Context(limits, dt))
+    rows = None
     if scn.collision.on:  # the QP adds the rows; a closed-form solver slows what breaks them
-        solver_obj.add_limit(CollisionLimit(arm.model, arm.data, scn.collision, step=dt))
+        rows = CollisionLimit(arm.model, arm.data, scn.collision, step=dt)
+        solver_obj.add_limit(rows)
 
     arm.reset(q0)
     traj = Trajectory(scn.segments, arm.p.copy(), arm.R.copy())
@@ -148,4 +151,4 @@ def prepare(scn: Scenario, solver: str | None = None, params: Any = None) -> Set
         arm=arm.kin.name,
     )
     return Setup(scn, name, arm, limits, solver_obj, dt, ctl.substeps, traj, times, target.p, target_quat, target_twist,
-                 plan, buf, info, q0)
+                 plan, buf, info, q0, rows)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from math import sqrt
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -56,12 +57,17 @@ class PathStep:
     servo: a `Servo` for the lead (servo.py), its terms made here on the plan's samples; zero
     where nothing is planned. The actuators get qdot + lead clipped to the speed limits (the
     loop clips: the limit does not give way). Without it the servo trails the planned speed
-    by M qdd / kv (what this costs in path deviation: docs/path-timing.md).
+    by M qdd / kv and each held command by qdd dt / 2 (what this costs in path deviation:
+    docs/path-timing.md). The lead is not the solver's, so it is zero in a step where a limit
+    the solver keeps on the position held the command (status SLOWED, RELAXED or LIMITED) or
+    where `rows` (the solver's collision rows, with their `active` count) has a pair within
+    its detection distance: there the command alone goes to the actuators.
 
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
     def __init__(self, plan: law.Plan, vmax: Array, amax: Array | None, kq: float, dt: float, *, q: Array,
                  e: Array, qdot: Array, twist: Callable[[Array, Array, Array, float], Array], servo: Servo | None = None,
+                 rows: Any = None,
                  solver_keeps_limits: bool = False) -> None:
         self.table, self.slope = plan.table, plan.slope
         self.plan_sd, self.plan_feed = plan.s_dot, plan.feed
@@ -74,7 +80,7 @@ class PathStep:
         else:
             self.prof_u, self.prof_sd = np.arange(len(plan.s_dot), dtype=float), np.asarray(plan.s_dot, float)
             self.prof_joints, self.prof_feed = plan.table[:, 13:25], np.asarray(plan.feed, float)
-        self.servo, self.twist = servo, twist
+        self.servo, self.twist, self.rows = servo, twist, rows
         self.q, self.e, self.qdot = q, e, qdot
         self.qff = np.zeros(6)
         self.lead = np.zeros(6)
@@ -155,7 +161,9 @@ class PathStep:
         limit_status = [x in LIMIT_STATUSES for x in range(max(Status) + 1)]  # indexed by status: no enum hash a step
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
         add_scl, add_to_scl, dot, mul_t = mujoco.mju_addScl, mujoco.mju_addToScl, mujoco.mju_dot, mujoco.mju_mulMatTVec
-        lead, srv = self.lead, self.servo is not None
+        lead, srv, rows = self.lead, self.servo is not None, self.rows
+        # the statuses of a command held by a limit on the position (rows, the box)
+        held = [x in (int(Status.SLOWED), int(Status.RELAXED), int(Status.LIMITED)) for x in range(max(Status) + 1)]
         lead_terms = ref[25:25 + ROWS * 6].reshape(ROWS, 6) if srv else np.zeros((ROWS, 6))
         w = np.zeros(ROWS)  # the terms' factors: s_dot'^2, s_ddot, s_dot, 1
         w[3] = 1.0
@@ -238,7 +246,7 @@ class PathStep:
             if sd_next > 1.0:
                 sd_next = 1.0
             if srv:
-                if fed:  # servo.py: E s_dot'^2 + B s_ddot + C s_dot + R
+                if fed and not held[status] and not (rows is not None and rows.active):  # servo.py: E s_dot'^2 + B s_ddot + C s_dot + R
                     w[0], w[1], w[2] = sd_next * sd_next, (sd_next - sd) * inv_dt, sd
                     mul_t(lead, lead_terms, w)
                 else:
