@@ -47,10 +47,10 @@ def test_s_dot_stays_in_range_and_changes_by_at_most_s_ddot_max_dt():
         done = step.finish()
         n += 1
     assert done
-    sd = step.sd_log[:n]
+    sd = np.asarray(step.sd_log[:n])
     assert np.all(sd >= law.S_DOT_MIN) and np.all(sd <= 1.0)
     assert np.max(np.abs(np.diff(sd))) <= law.S_DDOT_MAX * plan.dt * (1 + 1e-12)
-    assert np.all(np.diff(step.u_log[:n]) > 0) and step.u_log[n - 1] == len(plan.table) - 1
+    assert np.all(np.diff(np.asarray(step.u_log[:n])) > 0) and step.u_log[n - 1] == len(plan.table) - 1
 
 
 def test_arrays_the_step_cannot_bind_are_refused():

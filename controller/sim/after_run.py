@@ -14,7 +14,6 @@ import numpy as np
 
 from ..analysis import deviation, manipulability
 from ..kinematics import UR5, ArmParams, branch_of
-from ..rotations import Array
 from ..timing import jointpath
 from ..timing import law as path_law
 from . import collision, verdicts
@@ -28,7 +27,7 @@ BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN
 class Stepped:
     """What the steps produced besides the buffers' rows: the number of steps n, the solver's
     scalars per step (lists, cheaper per step than numpy scalar writes) and, in path timing,
-    u = s / dt and s_dot per step (arrays of at least n)."""
+    u = s / dt and s_dot per step (lists of at least n)."""
 
     n: int
     ok: list[bool]
@@ -36,8 +35,8 @@ class Stepped:
     damping: list[float]
     alpha: list[float]
     iterations: list[int]
-    u: Array | None = None
-    s_dot: Array | None = None
+    u: list[float] | None = None
+    s_dot: list[float] | None = None
 
 
 def finish(st: Setup, done: Stepped) -> None:
@@ -66,7 +65,7 @@ def finish(st: Setup, done: Stepped) -> None:
         buf.s[:n] = st.times[:n]
         buf.s_dot[:n] = 1.0
     else:
-        u_k = done.u[:n]
+        u_k = np.asarray(done.u[:n], float)
         buf.s[:n] = u_k * st.dt
         buf.s_dot[:n] = done.s_dot[:n]
         rows = st.plan.reference(u_k)

@@ -153,6 +153,7 @@ class Arm:
             raise ValueError("velocity limits must be 6 positive numbers [rad/s]")
         self.model.actuator_ctrlrange[:6, 0] = -v
         self.model.actuator_ctrlrange[:6, 1] = v
+        self.model.actuator_ctrllimited[:6] = 1  # whatever the scene said: the clamp is what the loop relies on
         self.velocity_limit = v.copy()
 
     def reset(self, q: Array) -> None:

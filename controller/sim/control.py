@@ -53,6 +53,15 @@ class ControlLaw:
             add(v, v_d, out=v)
             return v
 
+        k, add_scl = float(K[0]), mujoco.mju_addScl
+
+        def twist_one_gain(p_d: Array, conj_quat_d: Array, v_d: Array) -> Array:
+            """The same where both gains are k: v = v_d + k e, one call less a step."""
+            subtract(p_d, p, out=e_p)
+            sub_quat(e_r, quat_conj, conj_quat_d)
+            add_scl(v, v_d, e, k)
+            return v
+
         def twist_scaled(p_d: Array, conj_quat_d: Array, v_d: Array, scale: float) -> Array:
             """The same with the feed-forward scale * v_d (path timing: v_d per unit s_dot)."""
             subtract(p_d, p, out=e_p)
@@ -61,4 +70,4 @@ class ControlLaw:
             add_to_scl(v, v_d, scale)
             return v
 
-        return twist, twist_scaled
+        return (twist_one_gain if bool(np.all(K == K[0])) else twist), twist_scaled

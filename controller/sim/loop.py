@@ -81,6 +81,10 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     step1, step2, mj_step, jac = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
     norm, copyto, isfinite = mujoco.mju_norm, np.copyto, math.isfinite
     more = range(st.substeps - 1)
+    # a solver whose damping never changes (base.Solver): its damping_dir in the row once
+    damping_fixed = bool(getattr(st.solver, "damping_fixed", False))
+    if damping_fixed:
+        copyto(damping_dir, st.solver.result.damping_dir)  # type: ignore[attr-defined]
     clock = time.perf_counter
     # Path timing (controller/timing/law.py, step.py): u = s / dt, the reference's position on
     # the nominal grid, advances by s_dot per step; the planned joint velocity is the solver's
@@ -95,10 +99,7 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
         reference, finish_step = pstep.reference, pstep.finish
         out.u, out.s_dot = pstep.u_log, pstep.sd_log
         lead = pstep.lead if servo is not None else None
-    add, minimum, maximum = np.add, np.minimum, np.maximum
-    vmax = np.asarray(st.limits.velocity, float)
-    neg_vmax = -vmax
-    v_ok = float(vmax.min()) * (1.0 - 1e-9)
+    add = np.add
     done = False  # path timing: the path's end reached
     n = 0
     rows_at = rows_every if on_rows is not None and rows_every > 0 else -1  # -1: never
@@ -127,10 +128,13 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
             b_time[k] = clock() - t0  # [s] for now: a numpy store keeps no float object alive
             if not isfinite(norm(qdot)):  # NaN or inf anywhere
                 raise SolverFailure(f"step {k} (t = {k * dt:.3f} s): solver {name} returned a non-finite command")
-            copyto(damping_dir, res.damping_dir)
+            if not damping_fixed:
+                copyto(damping_dir, res.damping_dir)
             state_rows[k] = sensors
             control_rows[k] = row
-            l_ok[k], l_status[k], l_damping[k], l_alpha[k], l_iter[k] = res.ok, res.status, res.damping, res.alpha, res.iterations
+            l_ok[k], l_status[k], l_alpha[k], l_iter[k] = res.ok, res.status, res.alpha, res.iterations
+            if not damping_fixed:
+                l_damping[k] = res.damping
             n = k + 1
             if n == rows_at:  # the one check a step pays for live viewing
                 on_rows(buf, n)
@@ -138,11 +142,9 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
             if robot is None:
                 if lead is None:
                     copyto(ctrl, qdot)
-                else:  # path timing: the servo's lead on top of the command, within the speed limits
+                else:  # path timing: the lead on top of the command; the actuators clamp it to
+                    # the speed limits (their ctrlrange, Arm.set_velocity_limit)
                     add(qdot, lead, out=ctrl)
-                    if not norm(ctrl) <= v_ok:  # |x|_2 below the smallest limit: every joint within its own
-                        minimum(ctrl, vmax, out=ctrl)
-                        maximum(ctrl, neg_vmax, out=ctrl)
                 step2(m, d)
                 for _ in more:
                     mj_step(m, d)
@@ -170,4 +172,6 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
     except SolverFailure as exc:
         info.stop_reason = str(exc)
     out.n = n
+    if damping_fixed:
+        out.damping[:n] = [float(st.solver.result.damping)] * n  # type: ignore[attr-defined]
     return out

@@ -79,7 +79,11 @@ class Solver(Protocol):
     limit. The damped family returns prior + DLS(v - J prior) before its limit steps (with
     J prior = v the prior is returned as it is); qp minimises |J qdot - v|^2 + lambda^2
     |qdot - prior|^2 under all of its limits. prior = None is the plain solve (prior 0 for the
-    closed forms, bit for bit)."""
+    closed forms, bit for bit).
+
+    Optional, read once by the loop: `damping_fixed` True when the result's damping and
+    damping_dir never change after construction (they are then copied into the run's rows once,
+    not every step); `keeps_speed_and_acceleration` (closed_form.py)."""
 
     def solve(self, J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
         """J (6, 6): world-frame geometric Jacobian of the tool point, rows [linear; angular];

@@ -29,6 +29,8 @@ from .safety import Safety, SafetyParams
 from .weights import WeightedParams, weight_vector
 
 mul_mat_vec = mujoco.mju_mulMatVec  # a plain C loop: numpy's dot of a (6, 6) goes through BLAS
+copyto = np.copyto
+_OK = Status.OK
 
 
 @dataclass(frozen=True)
@@ -80,9 +82,9 @@ class ClosedForm:
 
     def solve(self, J: Array, v: Array, q: Array, prior: Array | None = None) -> SolverResult:
         r = self.result
-        r.ok, r.status, r.alpha = True, Status.OK, 1.0
+        r.ok, r.status, r.alpha = True, _OK, 1.0
         svd, safety = self.svd, self.safety
-        svd.reset()
+        svd.valid = False  # SVD.reset(), inline: every step
         if prior is not None:  # the core solves what the prior leaves: v - J prior
             jp = self._jp
             mul_mat_vec(jp, J, prior)
@@ -128,7 +130,7 @@ class ClosedForm:
             if rows and r.status == Status.LIMITED:
                 self._rows_past_the_box(q, r, safety)
         if safety.accel:  # the next window is about the command sent, position clip included
-            safety.remember(r.qdot)
+            copyto(safety.prev, r.qdot)  # Safety.remember, inline: every step
         return r
 
     def _rows_past_the_box(self, q: Array, r: SolverResult, safety: Safety) -> None:

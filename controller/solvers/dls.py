@@ -30,8 +30,9 @@ class DLSParams(DampedParams):
 class DampedSolve:
     """out (6,) = J^T (J J^T + lam^2 I)^-1 v, with its scratch made once.
 
-    Five MuJoCo calls (A = J J^T, its diagonal + lam^2, the Cholesky factor, the solve, J^T y):
-    mju_* functions run plain C loops sized for such small matrices and allocate nothing. A
+    Five calls (A = J J^T, + lam^2 I, the Cholesky factor, the solve, J^T y): mju_* functions
+    run plain C loops sized for such small matrices and allocate nothing; lam^2 I is remade
+    only when lam changes. A
     numerically singular A (lam ~ 0 and J singular) falls back to least squares.
     `kernel(J, v, lam2, out)` is the same solve with lam^2 given, as a closure over the scratch:
     what the per-step paths call."""
@@ -55,14 +56,20 @@ class DampedSolve:
         return out
 
     def _bind(self) -> Callable[[Array, Array, float, Array], Array]:
-        A, diag, y, singular = self.A, self._diag, self._y, self._singular
+        A, y, singular = self.A, self._y, self._singular
         mul_mat_mat_t, chol, chol_solve, mul_mat_t_vec = (mujoco.mju_mulMatMatT, mujoco.mju_cholFactor,
                                                           mujoco.mju_cholSolve, mujoco.mju_mulMatTVec)
         add = np.add
+        L = np.zeros((6, 6))  # lam^2 I, for the lam^2 it was last made with
+        L_diag = L.reshape(-1)[::7]
+        last = [float("nan")]
 
         def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
             mul_mat_mat_t(A, J, J)
-            add(diag, lam2, out=diag)
+            if lam2 != last[0]:  # a contiguous add of lam^2 I is cheaper than a strided one of the diagonal
+                L_diag.fill(lam2)
+                last[0] = lam2
+            add(A, L, out=A)  # + 0.0 off the diagonal: the same values
             if chol(A, PIVOT_MIN) != 6:
                 return singular(J, v, lam2, out)
             chol_solve(y, A, v)
@@ -74,6 +81,8 @@ class DampedSolve:
 
 @register("dls", DLSParams, "damped least squares with fixed damping lambda")
 class DLS(ClosedForm):
+    damping_fixed = True  # lambda recorded once (the loop copies damping_dir once)
+
     def __init__(self, params: DLSParams, context: Context) -> None:
         super().__init__(params, context)
         self.lam = params.damping

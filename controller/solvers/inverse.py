@@ -38,6 +38,8 @@ def lu_solve(J: Array, v: Array, rcond_min: float, out: Array,
 
 @register("inverse", InverseParams, "exact J^-1 v; fails (commands zero) where J is numerically singular")
 class Inverse(ClosedForm):
+    damping_fixed = True  # never damped (the loop copies damping_dir once)
+
     def __init__(self, params: InverseParams, context: Context) -> None:
         super().__init__(params, context)
         self.rcond_min = params.rcond_min

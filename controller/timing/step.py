@@ -55,8 +55,8 @@ class PathStep:
     twist_scaled: its v_d is the path's twist per unit s_dot).
 
     servo: a `Servo` for the lead (servo.py), its terms made here on the plan's samples; zero
-    where nothing is planned. The actuators get qdot + lead clipped to the speed limits (the
-    loop clips: the limit does not give way). Without it the servo trails the planned speed
+    where nothing is planned. The actuators get qdot + lead, clamped to the speed limits (their
+    ctrlrange: the limit does not give way). Without it the servo trails the planned speed
     by M qdd / kv and each held command by qdd dt / 2 (what this costs in path deviation:
     docs/path-timing.md). The lead is not the solver's, so it is zero in a step where a limit
     the solver keeps on the position held the command (status SLOWED, RELAXED or LIMITED) or
@@ -91,7 +91,7 @@ class PathStep:
         # |x|_2 below the smallest limit: every joint within its own (the cheap test first)
         self.v_ok = float(vmax.min()) * (1.0 - 1e-9)
         self.a_ok = 1.0 / float(self.inv_da.max()) * (1.0 - 1e-9) if self.accel else float("inf")
-        self.u_log, self.sd_log = np.zeros(plan.max_steps), np.zeros(plan.max_steps)
+        self.u_log, self.sd_log = [0.0] * plan.max_steps, [0.0] * plan.max_steps  # lists: a cheaper store a step
         self.u_end = float(len(plan.table) - 1)
         self.kq, self.dsd, self.dt = float(kq), law.S_DDOT_MAX * dt, dt
         lag_scale = max(1.0, dt / law.LAG_PERIOD)  # a held command leaves errors ~ dt: the lag thresholds grow with it
