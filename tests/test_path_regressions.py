@@ -154,9 +154,9 @@ def test_a_wrist_swing_at_25_hz_keeps_its_branch_in_path_timing_and_warns_in_clo
 CIRCLE_BAND = "generated_circle_band_25hz"
 
 
-@pytest.mark.xfail(strict=True, reason="open (found on seed 27): at 25 Hz the lead's hold term carries the elbow 5.9 "
-                   "mrad past its limit between the steps where the box clips (the scenario file)")
 def test_an_unreachable_circle_at_25_hz_keeps_the_elbow_within_its_range_in_path_timing() -> None:
+    """Was 5.9 mrad past the limit: the lead went to the actuators beside the box. It is now cut
+    to the solver's position box at q (timing/step.py): 1.74 mrad inside."""
     info, buf, _ = _run_with(CIRCLE_BAND, "path", "filtered")
     n = buf.n
     hi = np.asarray(info.joint_upper)
@@ -164,8 +164,8 @@ def test_an_unreachable_circle_at_25_hz_keeps_the_elbow_within_its_range_in_path
 
 
 def test_an_unreachable_circle_at_25_hz_warns_of_the_crossing_and_clock_timing_keeps_the_range() -> None:
-    """What holds in the open case: a crossing in path timing is warned of, clock timing's elbow
-    stays within the tolerance, and both say they are off the path."""
+    """A crossing in path timing would be warned of, clock timing's elbow stays within the
+    tolerance, and both say they are off the path (83-88 mm: out of reach in the band)."""
     info, buf, path = _run_with(CIRCLE_BAND, "path", "filtered")
     cinfo, cbuf, clock = _run_with(CIRCLE_BAND, "clock", "filtered")
     hi = np.asarray(info.joint_upper)

@@ -95,6 +95,7 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
         servo = None if robot is not None else path_step.Servo(m, m.actuator_gainprm[:6, 0].copy(), m.dof_damping[:6].copy())
         pstep = path_step.PathStep(plan, st.limits.velocity, st.limits.acceleration, ctl.gain_position, dt, q=q_ctl,
                                    e=law.e, qdot=qdot, twist=law.twist_scaled, servo=servo, rows=st.rows,
+                                   box=path_step.solver_box(st.limits, getattr(st.solver, "params", None)),
                                    solver_keeps_limits=bool(getattr(st.solver, "keeps_speed_and_acceleration", False)))
         reference, finish_step = pstep.reference, pstep.finish
         out.u, out.s_dot = pstep.u_log, pstep.sd_log
@@ -122,7 +123,7 @@ def steps(st: Setup, *, stop_check: Any = None, on_rows: Any = None, rows_every:
                     prior = reference()  # the law's twist on the reference too, into law_v
                     res = solve(J, law_v, q_ctl, prior)
                     copyto(qdot, res.qdot)
-                    done = finish_step(res.status)  # guards qdot (the row's) in place
+                    done = finish_step(res.status, res.box_clear)  # guards qdot (the row's) in place
             except Exception as exc:  # any solver bug becomes a clean stop
                 raise SolverFailure(f"step {k} (t = {k * dt:.3f} s): solver {name} raised {type(exc).__name__}: {exc}") from exc
             b_time[k] = clock() - t0  # [s] for now: a numpy store keeps no float object alive

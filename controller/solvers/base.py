@@ -51,7 +51,9 @@ class SolverResult:
     `damping_dir`); `damping_dir` (6,) [m] the damping per singular direction, ordered by
     descending singular value (a uniform lambda repeats in all six); `alpha` the fraction of
     the twist realised (QP direction mode, approach scaling, uniform scaling: 1 when none);
-    `iterations` the backend's iteration count (0 for closed forms).
+    `iterations` the backend's iteration count (0 for closed forms); `box_clear` True when the
+    solver found q where its position box holds +-vmax (it cannot cut a command within the
+    speed limits; True without a box), False when it did not look or q is nearer a limit.
     """
 
     qdot: Array = field(default_factory=lambda: np.zeros(6))
@@ -61,6 +63,7 @@ class SolverResult:
     damping_dir: Array = field(default_factory=lambda: np.zeros(6))
     alpha: float = 1.0
     iterations: int = 0
+    box_clear: bool = True
 
     def set_damping(self, lam: float) -> None:
         """Record one uniform damping lambda [m]."""

@@ -111,6 +111,7 @@ class QP:
         self._rows_on = False  # any limit row set at this step
         self.result = SolverResult()
         self.result.set_damping(params.damping)
+        self.result.box_clear = False  # its box is inside the QP: no test of q shared (base.SolverResult)
         self.Jw, self.vw = np.empty((6, 6)), np.empty(6)
         self._closed = ClosedForms(self.lam2)  # solvers/qp_closed.py
         self._two_task_kernel = self._closed.two_tasks_kernel

@@ -191,11 +191,14 @@ class Safety:
             qdot = r.qdot
             ql = q.tolist()
             if all(map(lt, safe_lo, ql)) and all(map(lt, ql, safe_hi)):
+                r.box_clear = True
                 if capped or norm(qdot) <= norm_ok:
                     return  # the box cannot bind (the common case)
                 ql = qdot.tolist()
                 if all(map(le, neg_vlist, ql)) and all(map(le, ql, vlist)):
                     return
+            else:
+                r.box_clear = False
             subtract(lo, q, out=l)  # <= 0 inside: -distance to the lower limit
             subtract(hi, q, out=u)  # >= 0 inside
             if brake_a is not None:

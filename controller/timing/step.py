@@ -22,6 +22,7 @@ qdot. The calls are closures over preallocated arrays, so a step allocates no ar
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable
 from math import sqrt
 from typing import Any
@@ -31,6 +32,7 @@ import numpy as np
 
 from ..rotations import Array
 from ..solvers.base import Status
+from ..solvers.qp_limits import BRAKE_FRACTION, PositionLimit
 from . import law
 from .servo import ROWS, Servo, second_derivative, terms
 
@@ -44,6 +46,15 @@ PROGRESS_SPEED = 0.05
 # The solver statuses that say one of its limits bound (solvers/base.py: SCALED, SLOWED, ACCEL,
 # LIMITED); qp's box and rows leave no status, there the lag correction acts.
 LIMIT_STATUSES = frozenset((int(Status.SCALED), int(Status.SLOWED), int(Status.ACCEL), int(Status.LIMITED)))
+
+
+def solver_box(limits: Any, params: Any) -> PositionLimit | None:
+    """The position-limit box a solver keeps (its limit_gain and limit_margin, braking at
+    BRAKE_FRACTION a_max), for the lead; None for a solver with none (position_limits off)."""
+    if not hasattr(params, "limit_gain") or getattr(params, "position_limits", "on") != "on":
+        return None
+    brake = None if limits.acceleration is None else BRAKE_FRACTION * np.asarray(limits.acceleration, float)
+    return PositionLimit(limits.lower, limits.upper, params.limit_gain, params.limit_margin, brake)
 
 
 class PathStep:
@@ -61,13 +72,17 @@ class PathStep:
     docs/path-timing.md). The lead is not the solver's, so it is zero in a step where a limit
     the solver keeps on the position held the command (status SLOWED, RELAXED or LIMITED) or
     where `rows` (the solver's collision rows, with their `active` count) has a pair within
-    its detection distance: there the command alone goes to the actuators.
+    its detection distance: there the command alone goes to the actuators. With `box` (the
+    solver's position-limit box, qp_limits.PositionLimit) the lead is also cut so that
+    qdot + lead stays inside the box at q, unless the solver found q where the box holds
+    +-vmax (`finish`'s box_clear, SolverResult.box_clear) or q is in that zone
+    (PositionLimit.clear_within; tested here only when the solver did not say).
 
     After the run, u_log[:n] and sd_log[:n] hold u = s / dt and s_dot of each step."""
 
     def __init__(self, plan: law.Plan, vmax: Array, amax: Array | None, kq: float, dt: float, *, q: Array,
                  e: Array, qdot: Array, twist: Callable[[Array, Array, Array, float], Array], servo: Servo | None = None,
-                 rows: Any = None,
+                 rows: Any = None, box: PositionLimit | None = None,
                  solver_keeps_limits: bool = False) -> None:
         self.table, self.slope = plan.table, plan.slope
         self.plan_sd, self.plan_feed = plan.s_dot, plan.feed
@@ -80,7 +95,7 @@ class PathStep:
         else:
             self.prof_u, self.prof_sd = np.arange(len(plan.s_dot), dtype=float), np.asarray(plan.s_dot, float)
             self.prof_joints, self.prof_feed = plan.table[:, 13:25], np.asarray(plan.feed, float)
-        self.servo, self.twist, self.rows = servo, twist, rows
+        self.servo, self.twist, self.rows, self.box = servo, twist, rows, box
         self.q, self.e, self.qdot = q, e, qdot
         self.qff = np.zeros(6)
         self.lead = np.zeros(6)
@@ -164,6 +179,14 @@ class PathStep:
         lead, srv, rows = self.lead, self.servo is not None, self.rows
         # the statuses of a command held by a limit on the position (rows, the box)
         held = [x in (int(Status.SLOWED), int(Status.RELAXED), int(Status.LIMITED)) for x in range(max(Status) + 1)]
+        box = self.box
+        clear_lo: list[float] = []
+        clear_hi: list[float] = []
+        if box is not None:  # where the box holds +-vmax
+            clear_lo, clear_hi = (x.tolist() for x in box.clear_within(self.vmax))
+        lo_t, hi_t = np.zeros(6), np.zeros(6)
+        le = operator.le
+        minimum, maximum = np.minimum, np.maximum
         lead_terms = ref[25:25 + ROWS * 6].reshape(ROWS, 6) if srv else np.zeros((ROWS, 6))
         w = np.zeros(ROWS)  # the terms' factors: s_dot'^2, s_ddot, s_dot, 1
         w[3] = 1.0
@@ -200,7 +223,7 @@ class PathStep:
             copy(prev, qdot)
             return r
 
-        def finish(status: int = 0) -> bool:
+        def finish(status: int = 0, box_clear: bool = True) -> bool:
             nonlocal u, sd, k, ratio
             if guarded:
                 ratio = guard()
@@ -249,6 +272,13 @@ class PathStep:
                 if fed and not held[status] and not (rows is not None and rows.active):  # servo.py: E s_dot'^2 + B s_ddot + C s_dot + R
                     w[0], w[1], w[2] = sd_next * sd_next, (sd_next - sd) * inv_dt, sd
                     mul_t(lead, lead_terms, w)
+                    if box is not None and not box_clear and not (
+                            all(map(le, clear_lo, ql := q.tolist())) and all(map(le, ql, clear_hi))):
+                        b = box.box(q, qdot)  # (2, 6): qdot + lead within it
+                        sub(lo_t, b[0], qdot)
+                        sub(hi_t, b[1], qdot)
+                        minimum(lead, hi_t, out=lead)
+                        maximum(lead, lo_t, out=lead)
                 else:
                     lead.fill(0.0)
             sd = sd_next
