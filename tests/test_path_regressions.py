@@ -172,3 +172,31 @@ def test_an_unreachable_circle_at_25_hz_warns_of_the_crossing_and_clock_timing_k
     assert np.max(buf.q[:buf.n] - hi) <= 2e-3 or "position_limit_crossed" in {w["kind"] for w in path["warnings"]}
     assert np.max(cbuf.q[:cbuf.n] - hi) <= 2e-3
     assert "off_path" in {w["kind"] for w in path["warnings"]} and "off_path" in {w["kind"] for w in clock["warnings"]}
+
+
+@pytest.mark.xfail(strict=True, reason="open (found on seed 26): qp in clock timing beside a ball, wrist 1 measured "
+                   "at 1.065 x its speed limit (the servo's overshoot; the run warns)")
+def test_qp_beside_a_ball_keeps_the_measured_speed_within_the_servos_overshoot() -> None:
+    info, buf, s = _run_with("generated_qp_circle_speed", "clock", "qp")
+    n = buf.n
+    assert not info.collisions
+    assert np.max(np.abs(buf.qd[:n]) / np.asarray(info.velocity_limit)) <= 1.05
+
+
+def test_qp_beside_a_ball_warns_of_the_speed_it_measured() -> None:
+    """What holds in the open case: the command within the limit, the overshoot warned of."""
+    info, buf, s = _run_with("generated_qp_circle_speed", "clock", "qp")
+    n = buf.n
+    assert np.all(np.abs(buf.qdot_cmd[:n]) <= np.asarray(info.velocity_limit) * (1 + 1e-12))
+    over = np.max(np.abs(buf.qd[:n]) / np.asarray(info.velocity_limit)) > 1.05
+    assert not over or "measured_speed_over_limit" in {w["kind"] for w in s["warnings"]}
+
+
+@pytest.mark.xfail(strict=True, reason="open (found on seed 26): inverse in path timing at 25 Hz takes 2.72 s against "
+                   "an envelope of 2.23 s (bound 1.83 s)")
+def test_inverse_at_25_hz_ends_within_the_duration_envelope() -> None:
+    _, _, s = _run_with("generated_inverse_line_25hz", "path", "inverse")
+    rep = plan.report(scenario.load(SCENARIOS / "generated_inverse_line_25hz.toml"))
+    assert rep.bound_duration_s is not None
+    bound, nominal = rep.bound_duration_s, rep.nominal_duration_s
+    assert s["duration_s"] <= bound + 0.5 * (bound - nominal) + 0.05 + 1.0 / 25.0
