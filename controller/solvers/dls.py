@@ -62,13 +62,14 @@ class DampedSolve:
         add = np.add
         L = np.zeros((6, 6))  # lam^2 I, for the lam^2 it was last made with
         L_diag = L.reshape(-1)[::7]
-        last = [float("nan")]
+        last = float("nan")
 
         def kernel(J: Array, v: Array, lam2: float, out: Array) -> Array:
+            nonlocal last
             mul_mat_mat_t(A, J, J)
-            if lam2 != last[0]:  # a contiguous add of lam^2 I is cheaper than a strided one of the diagonal
+            if lam2 != last:  # a contiguous add of lam^2 I is cheaper than a strided one of the diagonal
                 L_diag.fill(lam2)
-                last[0] = lam2
+                last = lam2
             add(A, L, out=A)  # + 0.0 off the diagonal: the same values
             if chol(A, PIVOT_MIN) != 6:
                 return singular(J, v, lam2, out)

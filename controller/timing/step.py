@@ -46,6 +46,13 @@ PROGRESS_SPEED = 0.05
 # The solver statuses that say one of its limits bound (solvers/base.py: SCALED, SLOWED, ACCEL,
 # LIMITED); qp's box and rows leave no status, there the lag correction acts.
 LIMIT_STATUSES = frozenset((int(Status.SCALED), int(Status.SLOWED), int(Status.ACCEL), int(Status.LIMITED)))
+# The statuses of a command held by a limit on the position (rows, the box): no lead there.
+HELD_STATUSES = frozenset((int(Status.SLOWED), int(Status.RELAXED), int(Status.LIMITED)))
+
+
+def _by_status(statuses: frozenset[int]) -> list[bool]:
+    """A list indexed by status, True for `statuses`: no enum hash a step."""
+    return [x in statuses for x in range(max(Status) + 1)]
 
 
 def solver_box(limits: Any, params: Any) -> PositionLimit | None:
@@ -173,12 +180,10 @@ class PathStep:
         u_log, sd_log, u_end, kq, inv_dt = self.u_log, self.sd_log, self.u_end, self.kq, 1.0 / self.dt
         lag_p2, lag_r2, sd_min, dsd = self.lag_p ** 2, self.lag_r ** 2, self.sd_min, self.dsd
         lag_max2 = max(lag_p2, lag_r2)
-        limit_status = [x in LIMIT_STATUSES for x in range(max(Status) + 1)]  # indexed by status: no enum hash a step
+        limit_status, held = _by_status(LIMIT_STATUSES), _by_status(HELD_STATUSES)
         norm, sub, add, scl, mul, copy = mujoco.mju_norm, mujoco.mju_sub, mujoco.mju_add, mujoco.mju_scl, np.multiply, mujoco.mju_copy
         add_scl, add_to_scl, dot, mul_t = mujoco.mju_addScl, mujoco.mju_addToScl, mujoco.mju_dot, mujoco.mju_mulMatTVec
         lead, srv, rows = self.lead, self.servo is not None, self.rows
-        # the statuses of a command held by a limit on the position (rows, the box)
-        held = [x in (int(Status.SLOWED), int(Status.RELAXED), int(Status.LIMITED)) for x in range(max(Status) + 1)]
         box = self.box
         clear_lo: list[float] = []
         clear_hi: list[float] = []
